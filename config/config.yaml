@@ -1,0 +1,135 @@
+# The full study (STUDY.md). Every number of the study lives here, not in code.
+# Override any key with `snakemake --config key=value` or an extra `--configfile`.
+
+body:
+  timestep: 0.0025          # s (paper)
+  gravity: 9.81             # m/s^2
+  integrator: implicitfast
+  density: 1000             # kg/m^3, every part (paper)
+  visual_density: 10        # head, neck, tail (paper)
+  torso:
+    half_size: [0.5, 0.25, 0.005]  # m; design pass: published 1.0 x 0.5 footprint, 1 cm thick
+    height: 0.7                     # m, torso centre in the air case
+    start_clearance: 0.005          # m, feet above the floor at the start of a floor trial
+  hip: {x: 0.5, y: 0.25}            # m, hips at x = +-0.5, y = +-0.25 (published)
+  load:
+    half_size: [0.2, 0.2, 0.0067]   # m; design pass: published footprint, light = 20 % of the body
+  contact:
+    friction: [1.0, 0.1, 0.1]
+    solimp: [0.0, 0.8, 0.01]
+    solref: [0.02, 1.0]
+  leg:
+    thigh_range: [-1.0, 0.7]        # rad (published)
+    shin_range: [-1.2, 0.87]        # rad (published)
+    thigh_damping: 1.5              # N m s/rad (published)
+    shin_damping: 1.0
+    thigh_stiffness: 10.0           # N m/rad; design pass: passive joint spring
+    shin_stiffness: 10.0
+    thigh_springref: -0.1           # rad; design pass: centre of the cyclical task's thigh range
+    shin_springref: -0.1            # rad; centre of the shin range
+    armature: 0.1
+    solimplimit: [0.0, 0.8, 0.03]
+    solreflimit: [0.02, 1.0]
+    tendon_stiffness: 50.0          # N/m (published default)
+    limb_radius: 0.02               # m, thigh and shin capsules (design pass; published 0.046)
+    wrap_radius: 0.075              # m, the hip and knee cylinders tendons wrap around
+    wrap_half_length: 0.01          # design pass (published 0.05); the radius sets the moment arm
+    knee: [-0.14, -0.24]            # (x, z) of the knee in the thigh frame
+    foot: [0.125, -0.1775]          # (x, z) of the foot tip in the shin frame
+    touch_size: [0.05, 0.01]        # touch site capsule (radius, half-length) at the foot
+    # tendon routing (published): sites on torso (relative to the hip), thigh and shin
+    torso_sites: [[0.15, 0.25], [-0.15, 0.15], [0.15, 0.15]]
+    thigh_sidesites: [[-0.1050, 0.1179], [0.1550, -0.0311]]
+    thigh_sites: [[0.0012, -0.0986], [-0.1320, -0.0708], [-0.0661, -0.1154]]
+    shin_sidesites: [[-0.1238, -0.0847], [0.1238, 0.0847]]
+    shin_sites: [[0.0067, -0.0984], [0.0893, -0.0419]]
+    tendon_paths:
+      - [S0, "HIP:0", S5, "KNEE:3", S7]
+      - [S1, "HIP:1", S3]
+      - [S2, "HIP:0", S4, "KNEE:2", S6]
+  muscle:
+    force: 120.0                    # N peak active force (paper)
+    gear: 1.0                       # design pass: 120 N at the tendon (published gear=100)
+    operating_range: [0.75, 1.05]   # MuJoCo muscle default
+    timeconst: [0.01, 0.04]         # s, activation / deactivation
+    lengthrange_grid: 21            # grid points per joint for the tendon-length sweep
+
+cases:
+  air:   {fixed: true,  floor: false, load_density: null}
+  floor: {fixed: false, floor: true,  load_density: null}
+  light: {fixed: false, floor: true,  load_density: 1000}
+  heavy: {fixed: false, floor: true,  load_density: 2000}
+
+# Tasks (STUDY.md section 3); the joint ranges are the published ones.
+task:
+  cyclical:
+    duration_s: 10.0
+    frequency_hz: 1.5
+    phase_rad: 1.5707963267948966   # shin lags thigh by pi/2
+    thigh_range: [-0.8, 0.6]
+    shin_range: [-1.0, 0.8]
+  p2p:
+    duration_s: 10.0
+    n_targets: 10                   # each held duration_s / n_targets
+    thigh_range: [-0.8, 0.6]
+    shin_range: [-1.0, 0.8]
+    smoothing_s: 0.05               # moving-average window before differentiating
+
+# Motor babbling (STUDY.md section 4)
+babble:
+  duration_s: 60.0
+  switch_rate_hz: 1.0               # each muscle redrawn with probability rate*dt per step
+  low: 0.0
+  high: 1.0
+
+# The inverse map (STUDY.md section 4)
+ann:
+  hidden_single: 24
+  hidden_multi: 6
+  lr: 0.01
+  val_fraction: 0.2
+  patience: 5
+  batch_size: 256
+  epochs_babble: 25
+  epochs_refine: 5
+
+feedback:
+  kp: 4.0
+  ki: 5.0
+  kd: 0.05
+
+learn:
+  refinements: 10                   # per case
+  scaling_case: floor               # input spread measured on a babbling in this case
+  error_window: 0.5                 # RMSE over the last half of each trial
+
+# Seeds of the derived random streams (babbling per case, scaling babbling, nets, p2p targets)
+seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13]
+
+curricula:
+  E2H: [air, floor, light, heavy]
+  H2E: [heavy, light, floor, air]
+
+# What the study runs: every curriculum x task x configuration x seed
+study:
+  curricula: [E2H, H2E]
+  tasks: [cyclical, p2p]
+  configurations:
+    - {feedback: false, tactile: false, ann: single}
+    - {feedback: false, tactile: false, ann: multi}
+    - {feedback: false, tactile: true,  ann: single}
+    - {feedback: false, tactile: true,  ann: multi}
+    - {feedback: true,  tactile: false, ann: single}
+    - {feedback: true,  tactile: false, ann: multi}
+    - {feedback: true,  tactile: true,  ann: single}
+    - {feedback: true,  tactile: true,  ann: multi}
+    - {feedback: false, tactile: true,  ann: hybrid}
+    - {feedback: true,  tactile: true,  ann: hybrid}
+
+# The body audit (STUDY.md section 1, issue 2)
+audit:
+  n_postures: 300
+  hold_s: 1.5
+  grid: 8
+  limit_margin: 0.05
+  seed: 0

@@ -1,0 +1,78 @@
+"""The body audit: can each case hold itself up on its muscles and explore the task's workspace?
+
+Measures, per case, what STUDY.md section 1 asks of the design pass: static and babbling
+coverage of an n x n grid over the cyclical task's joint box, the fraction of settled postures
+held by the muscles rather than the joint stops, and the standing height.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from g2p.babble import babble_activations, n_steps
+from g2p.body import Body
+from g2p.layout import N_LEGS, N_MUSCLES
+from g2p.sim import hold_postures, run_open_loop
+
+
+@dataclass(frozen=True)
+class AuditRow:
+    case: str
+    total_mass_kg: float
+    static_coverage: float
+    babble_coverage: float
+    free_posture_fraction: float
+    stand_height_m: float
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def grid_coverage(q: np.ndarray, thigh_box: tuple[float, float], shin_box: tuple[float, float],
+                  n_grid: int) -> float:
+    """Fraction of the n x n (thigh, shin) grid cells reached, averaged over the four legs.
+
+    ``q`` is (N, 8) joint angles; postures outside the box reach no cell.
+    """
+    cover = []
+    for leg in range(N_LEGS):
+        th, sh = q[:, 2 * leg], q[:, 2 * leg + 1]
+        i = np.floor((th - thigh_box[0]) / (thigh_box[1] - thigh_box[0]) * n_grid)
+        j = np.floor((sh - shin_box[0]) / (shin_box[1] - shin_box[0]) * n_grid)
+        ok = (i >= 0) & (i < n_grid) & (j >= 0) & (j < n_grid)
+        cells = set(zip(i[ok].astype(int), j[ok].astype(int), strict=True))
+        cover.append(len(cells) / n_grid**2)
+    return float(np.mean(cover))
+
+
+def free_postures(q: np.ndarray, body: Body, margin: float) -> np.ndarray:
+    """Mask of postures with every leg joint more than ``margin`` rad from its limits."""
+    m = body.model
+    leg_joints = [j for j in range(m.njnt) if m.jnt_qposadr[j] >= body.qpos_start]
+    lo, hi = m.jnt_range[leg_joints, 0], m.jnt_range[leg_joints, 1]
+    return ((q > lo + margin) & (q < hi - margin)).all(axis=1)
+
+
+def audit_case(body: Body, audit_cfg: dict, babble_cfg: dict, task_box: dict, torso_half_z: float,
+               seed: int) -> tuple[AuditRow, np.ndarray, np.ndarray]:
+    """Audit one case. Returns the row, the settled postures and the babbling postures."""
+    rng = np.random.default_rng(seed)
+    dt = body.dt
+    acts = rng.uniform(0.0, 1.0, size=(audit_cfg["n_postures"], N_MUSCLES))
+    q_hold, z = hold_postures(body, acts, n_steps(audit_cfg["hold_s"], dt))
+    babble = babble_activations(n_steps(babble_cfg["duration_s"], dt), N_MUSCLES, dt,
+                                babble_cfg["switch_rate_hz"], rng)
+    trial = run_open_loop(body, babble, what="audit babbling")
+    box = (tuple(task_box["thigh_range"]), tuple(task_box["shin_range"]))
+    n = audit_cfg["grid"]
+    free = free_postures(q_hold, body, audit_cfg["limit_margin"])
+    on_floor = body.qpos_start > 0
+    height = float((z[free] - torso_half_z).max()) if on_floor and free.any() else 0.0
+    row = AuditRow(case=body.case, total_mass_kg=body.mass_kg,
+                   static_coverage=grid_coverage(q_hold, *box, n),
+                   babble_coverage=grid_coverage(trial.q, *box, n),
+                   free_posture_fraction=float(free.mean()),
+                   stand_height_m=max(height, 0.0))
+    return row, q_hold, trial.q

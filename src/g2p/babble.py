@@ -1,0 +1,30 @@
+"""Motor babbling: piecewise-constant random activations that explore the body's workspace.
+
+As in the published G2P code, each muscle's activation is redrawn uniformly in
+[low, high] with probability ``rate * dt`` at every step (about once a second at 1 Hz),
+independently of the other muscles; all muscles are drawn at the first step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def babble_activations(n_steps: int, n_muscles: int, dt: float, switch_rate_hz: float,
+                       rng: np.random.Generator, low: float = 0.0,
+                       high: float = 1.0) -> np.ndarray:
+    """(n_steps, n_muscles) piecewise-constant uniform activations, from ``rng`` only."""
+    if n_steps <= 0:
+        raise ValueError(f"babbling needs a positive number of steps, got {n_steps}")
+    redraw = rng.random((n_steps, n_muscles)) < switch_rate_hz * dt
+    redraw[0] = True
+    values = rng.uniform(low, high, size=(n_steps, n_muscles))
+    # forward-fill: each step takes the value drawn at its latest redraw
+    last = np.where(redraw, np.arange(n_steps)[:, None], 0)
+    np.maximum.accumulate(last, axis=0, out=last)
+    return np.take_along_axis(values, last, axis=0)
+
+
+def n_steps(duration_s: float, dt: float) -> int:
+    """Number of simulation steps in ``duration_s`` seconds."""
+    return int(round(duration_s / dt))

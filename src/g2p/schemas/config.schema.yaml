@@ -1,0 +1,222 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+description: Configuration of the G2P quadruped study (see config/config.yaml for meanings).
+$defs:
+  pos: {type: number, exclusiveMinimum: 0}
+  nonneg: {type: number, minimum: 0}
+  posint: {type: integer, minimum: 1}
+  nonnegint: {type: integer, minimum: 0}
+  pair: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
+  triple: {type: array, items: {type: number}, minItems: 3, maxItems: 3}
+  triple_pos: {type: array, items: {$ref: "#/$defs/pos"}, minItems: 3, maxItems: 3}
+  range: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
+  case_name: {enum: [air, floor, light, heavy]}
+  task_joint_ranges:
+    thigh_range: {$ref: "#/$defs/range"}
+    shin_range: {$ref: "#/$defs/range"}
+type: object
+additionalProperties: false
+required: [body, cases, task, babble, ann, feedback, learn, seeds, curricula, study, audit]
+properties:
+  body:
+    type: object
+    additionalProperties: false
+    required: [timestep, gravity, integrator, density, visual_density, torso, hip, load, contact,
+               leg, muscle]
+    properties:
+      timestep: {$ref: "#/$defs/pos"}
+      gravity: {$ref: "#/$defs/nonneg"}
+      integrator: {enum: [Euler, implicit, implicitfast, RK4]}
+      density: {$ref: "#/$defs/pos"}
+      visual_density: {$ref: "#/$defs/pos"}
+      torso:
+        type: object
+        additionalProperties: false
+        required: [half_size, height, start_clearance]
+        properties:
+          half_size: {$ref: "#/$defs/triple_pos"}
+          height: {$ref: "#/$defs/pos"}
+          start_clearance: {$ref: "#/$defs/nonneg"}
+      hip:
+        type: object
+        additionalProperties: false
+        required: [x, y]
+        properties: {x: {$ref: "#/$defs/pos"}, y: {$ref: "#/$defs/pos"}}
+      load:
+        type: object
+        additionalProperties: false
+        required: [half_size]
+        properties: {half_size: {$ref: "#/$defs/triple_pos"}}
+      contact:
+        type: object
+        additionalProperties: false
+        required: [friction, solimp, solref]
+        properties:
+          friction: {$ref: "#/$defs/triple"}
+          solimp: {$ref: "#/$defs/triple"}
+          solref: {$ref: "#/$defs/pair"}
+      leg:
+        type: object
+        additionalProperties: false
+        required: [thigh_range, shin_range, thigh_damping, shin_damping, thigh_stiffness,
+                   shin_stiffness, thigh_springref, shin_springref, armature, solimplimit,
+                   solreflimit, tendon_stiffness, limb_radius, wrap_radius, wrap_half_length,
+                   knee, foot, touch_size, torso_sites, thigh_sidesites, thigh_sites,
+                   shin_sidesites, shin_sites, tendon_paths]
+        properties:
+          thigh_range: {$ref: "#/$defs/range"}
+          shin_range: {$ref: "#/$defs/range"}
+          thigh_damping: {$ref: "#/$defs/nonneg"}
+          shin_damping: {$ref: "#/$defs/nonneg"}
+          thigh_stiffness: {$ref: "#/$defs/nonneg"}
+          shin_stiffness: {$ref: "#/$defs/nonneg"}
+          thigh_springref: {type: number}
+          shin_springref: {type: number}
+          armature: {$ref: "#/$defs/nonneg"}
+          solimplimit: {$ref: "#/$defs/triple"}
+          solreflimit: {$ref: "#/$defs/pair"}
+          tendon_stiffness: {$ref: "#/$defs/nonneg"}
+          limb_radius: {$ref: "#/$defs/pos"}
+          wrap_radius: {$ref: "#/$defs/pos"}
+          wrap_half_length: {$ref: "#/$defs/pos"}
+          knee: {$ref: "#/$defs/pair"}
+          foot: {$ref: "#/$defs/pair"}
+          touch_size: {type: array, items: {$ref: "#/$defs/pos"}, minItems: 2, maxItems: 2}
+          torso_sites: {type: array, items: {$ref: "#/$defs/pair"}, minItems: 3, maxItems: 3}
+          thigh_sidesites: {type: array, items: {$ref: "#/$defs/pair"}, minItems: 2, maxItems: 2}
+          thigh_sites: {type: array, items: {$ref: "#/$defs/pair"}, minItems: 3, maxItems: 3}
+          shin_sidesites: {type: array, items: {$ref: "#/$defs/pair"}, minItems: 2, maxItems: 2}
+          shin_sites: {type: array, items: {$ref: "#/$defs/pair"}, minItems: 2, maxItems: 2}
+          tendon_paths:
+            type: array
+            minItems: 3
+            maxItems: 3
+            items:
+              type: array
+              minItems: 2
+              items: {type: string, pattern: "^(S[0-7]|(HIP|KNEE):[0-3])$"}
+      muscle:
+        type: object
+        additionalProperties: false
+        required: [force, gear, operating_range, timeconst, lengthrange_grid]
+        properties:
+          force: {$ref: "#/$defs/pos"}
+          gear: {$ref: "#/$defs/pos"}
+          operating_range: {$ref: "#/$defs/range"}
+          timeconst: {type: array, items: {$ref: "#/$defs/pos"}, minItems: 2, maxItems: 2}
+          lengthrange_grid: {type: integer, minimum: 2}
+  cases:
+    type: object
+    additionalProperties: false
+    minProperties: 1
+    patternProperties:
+      "^(air|floor|light|heavy)$":
+        type: object
+        additionalProperties: false
+        required: [fixed, floor, load_density]
+        properties:
+          fixed: {type: boolean}
+          floor: {type: boolean}
+          load_density: {oneOf: [{type: "null"}, {$ref: "#/$defs/pos"}]}
+  task:
+    type: object
+    additionalProperties: false
+    required: [cyclical, p2p]
+    properties:
+      cyclical:
+        type: object
+        additionalProperties: false
+        required: [duration_s, frequency_hz, phase_rad, thigh_range, shin_range]
+        properties:
+          duration_s: {$ref: "#/$defs/pos"}
+          frequency_hz: {$ref: "#/$defs/pos"}
+          phase_rad: {type: number}
+          thigh_range: {$ref: "#/$defs/range"}
+          shin_range: {$ref: "#/$defs/range"}
+      p2p:
+        type: object
+        additionalProperties: false
+        required: [duration_s, n_targets, thigh_range, shin_range, smoothing_s]
+        properties:
+          duration_s: {$ref: "#/$defs/pos"}
+          n_targets: {$ref: "#/$defs/posint"}
+          thigh_range: {$ref: "#/$defs/range"}
+          shin_range: {$ref: "#/$defs/range"}
+          smoothing_s: {$ref: "#/$defs/nonneg"}
+  babble:
+    type: object
+    additionalProperties: false
+    required: [duration_s, switch_rate_hz, low, high]
+    properties:
+      duration_s: {$ref: "#/$defs/pos"}
+      switch_rate_hz: {$ref: "#/$defs/pos"}
+      low: {type: number, minimum: 0, maximum: 1}
+      high: {type: number, minimum: 0, maximum: 1}
+  ann:
+    type: object
+    additionalProperties: false
+    required: [hidden_single, hidden_multi, lr, val_fraction, patience, batch_size,
+               epochs_babble, epochs_refine]
+    properties:
+      hidden_single: {$ref: "#/$defs/posint"}
+      hidden_multi: {$ref: "#/$defs/posint"}
+      lr: {$ref: "#/$defs/pos"}
+      val_fraction: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+      patience: {$ref: "#/$defs/posint"}
+      batch_size: {$ref: "#/$defs/posint"}
+      epochs_babble: {$ref: "#/$defs/posint"}
+      epochs_refine: {$ref: "#/$defs/posint"}
+  feedback:
+    type: object
+    additionalProperties: false
+    required: [kp, ki, kd]
+    properties: {kp: {type: number}, ki: {type: number}, kd: {type: number}}
+  learn:
+    type: object
+    additionalProperties: false
+    required: [refinements, scaling_case, error_window]
+    properties:
+      refinements: {$ref: "#/$defs/nonnegint"}
+      scaling_case: {$ref: "#/$defs/case_name"}
+      error_window: {type: number, exclusiveMinimum: 0, maximum: 1}
+  seeds:
+    type: array
+    minItems: 1
+    uniqueItems: true
+    items: {$ref: "#/$defs/nonnegint"}
+  curricula:
+    type: object
+    minProperties: 1
+    propertyNames: {pattern: "^[A-Za-z0-9_]+$"}
+    additionalProperties:
+      type: array
+      minItems: 1
+      uniqueItems: true
+      items: {$ref: "#/$defs/case_name"}
+  study:
+    type: object
+    additionalProperties: false
+    required: [curricula, tasks, configurations]
+    properties:
+      curricula: {type: array, minItems: 1, uniqueItems: true, items: {type: string}}
+      tasks: {type: array, minItems: 1, uniqueItems: true, items: {enum: [cyclical, p2p]}}
+      configurations:
+        type: array
+        minItems: 1
+        items:
+          type: object
+          additionalProperties: false
+          required: [feedback, tactile, ann]
+          properties:
+            feedback: {type: boolean}
+            tactile: {type: boolean}
+            ann: {enum: [single, multi, hybrid]}
+  audit:
+    type: object
+    additionalProperties: false
+    required: [n_postures, hold_s, grid, limit_margin, seed]
+    properties:
+      n_postures: {$ref: "#/$defs/posint"}
+      hold_s: {$ref: "#/$defs/pos"}
+      grid: {$ref: "#/$defs/posint"}
+      limit_margin: {$ref: "#/$defs/nonneg"}
+      seed: {$ref: "#/$defs/nonnegint"}

@@ -1,0 +1,158 @@
+"""The simulator: trials of the quadruped, open loop (an activation array) or closed loop.
+
+A trial starts from the model's initial state (a fresh ``MjData``). Per step it records the
+state before the step (joint angles and velocities), the touch of each foot sensed at that
+state, the activations applied during the step, and the joint accelerations that step
+produced, ``(dq[t+1] - dq[t]) / dt`` (the integrator's own acceleration), so that every row is
+one (kinematics -> activations) sample for the inverse map.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+from g2p.body import Body
+from g2p.layout import N_JOINTS, N_LEGS, N_MUSCLES, TRIAL_COLS
+
+_STATE = int(mujoco.mjtState.mjSTATE_TIME | mujoco.mjtState.mjSTATE_QPOS
+             | mujoco.mjtState.mjSTATE_QVEL | mujoco.mjtState.mjSTATE_ACT)
+
+
+class SimulationError(RuntimeError):
+    """The simulation diverged (NaN, or a MuJoCo warning such as bad accelerations)."""
+
+
+@dataclass
+class Trial:
+    """One trial's per-step record, arrays in the orders of ``g2p.layout``."""
+
+    time: np.ndarray  # (T,)
+    q: np.ndarray  # (T, 8)
+    dq: np.ndarray
+    ddq: np.ndarray
+    touch: np.ndarray  # (T, 4)
+    act: np.ndarray  # (T, 12)
+    torso_z: np.ndarray  # (T,) height of the torso centre (0 where the root is fixed)
+
+    def matrix(self) -> np.ndarray:
+        """(T, len(TRIAL_COLS)) float64, columns as ``layout.TRIAL_COLS``."""
+        return np.column_stack([self.time, self.q, self.dq, self.ddq, self.touch, self.act])
+
+    def columns(self) -> dict[str, np.ndarray]:
+        m = self.matrix()
+        return {c: m[:, i] for i, c in enumerate(TRIAL_COLS)}
+
+    def __len__(self) -> int:
+        return len(self.time)
+
+
+def initial_state(body: Body) -> np.ndarray:
+    d = mujoco.MjData(body.model)
+    s = np.empty(mujoco.mj_stateSize(body.model, _STATE))
+    mujoco.mj_getState(body.model, d, s, _STATE)
+    return s
+
+
+def _check(body: Body, time: np.ndarray, values: np.ndarray, what: str) -> None:
+    """Raise if a trial diverged: NaN anywhere, or MuJoCo reset the state after a warning."""
+    dt = body.dt
+    expected = (np.arange(len(time)) + 1) * dt
+    bad = ~np.isfinite(values).all(axis=1) | (np.abs(time - expected) > dt / 2)
+    if bad.any():
+        step = int(np.argmax(bad))
+        raise SimulationError(
+            f"simulation of case {body.case!r} diverged at step {step} "
+            f"(t = {step * dt:.4f} s) during {what}: non-finite state or MuJoCo warning "
+            "(bad accelerations; try a smaller time step or check the body parameters)")
+
+
+def _split(body: Body, s0: np.ndarray, states: np.ndarray, sens: np.ndarray,
+           act: np.ndarray) -> Trial:
+    """Trial arrays from rollout-style states *after* each step and sensors *at* each step."""
+    m = body.model
+    nq = m.nq
+    qs, vs = body.qpos_start, body.qvel_start
+    allst = np.vstack([s0[None], states])  # state before step t is allst[t]
+    q = allst[:-1, 1 + qs:1 + qs + N_JOINTS]
+    dq_all = allst[:, 1 + nq + vs:1 + nq + vs + N_JOINTS]
+    dq = dq_all[:-1]
+    ddq = np.diff(dq_all, axis=0) / body.dt
+    torso_z = body.start_height + allst[:-1, 2] if qs else np.zeros(len(act))
+    n = len(act)
+    return Trial(time=np.arange(n) * body.dt, q=q.copy(), dq=dq.copy(), ddq=ddq,
+                 touch=sens[:, :N_LEGS].copy(), act=np.asarray(act, float).copy(),
+                 torso_z=np.asarray(torso_z).copy())
+
+
+def run_open_loop(body: Body, act: np.ndarray, what: str = "open-loop trial") -> Trial:
+    """Apply an activation array (T, 12) from the initial state; the loop runs in C."""
+    act = np.ascontiguousarray(act, dtype=np.float64)
+    if act.ndim != 2 or act.shape[1] != N_MUSCLES:
+        raise ValueError(f"activations must have shape (T, {N_MUSCLES}), got {act.shape}")
+    s0 = initial_state(body)
+    d = mujoco.MjData(body.model)
+    states, sens = rollout.rollout(body.model, d, s0[None], act[None], control_spec=int(
+        mujoco.mjtState.mjSTATE_CTRL), skip_checks=False)
+    states, sens = states[0], sens[0]
+    _check(body, states[:, 0], states, what)
+    return _split(body, s0, states, sens, act)
+
+
+def hold_postures(body: Body, act: np.ndarray, n_steps: int, threads: int = 1) -> tuple[
+        np.ndarray, np.ndarray]:
+    """Hold each activation vector (K, 12) for ``n_steps`` from the initial state.
+
+    Returns the settled leg joint angles (K, 8) and torso heights (K,) at the last step.
+    All K trials run as one batched rollout in C.
+    """
+    s0 = initial_state(body)
+    k = len(act)
+    ctrl = np.repeat(np.asarray(act, float)[:, None, :], n_steps, axis=1)
+    datas = [mujoco.MjData(body.model) for _ in range(threads)]
+    states, _ = rollout.rollout(body.model, datas, np.tile(s0, (k, 1)), ctrl,
+                                control_spec=int(mujoco.mjtState.mjSTATE_CTRL))
+    last = states[:, -1]
+    qs = body.qpos_start
+    for i in range(k):
+        _check(body, states[i, :, 0], states[i], f"posture hold {i}")
+    z = body.start_height + last[:, 2] if qs else np.zeros(k)
+    return last[:, 1 + qs:1 + qs + N_JOINTS], z
+
+
+Controller = Callable[[int, np.ndarray, np.ndarray, np.ndarray], None]
+
+
+def run_closed_loop(body: Body, controller: Controller, n_steps: int,
+                    what: str = "closed-loop trial") -> Trial:
+    """Run ``n_steps`` calling ``controller(t, q, touch_prev, ctrl_out)`` once per step.
+
+    ``q`` is a view of the 8 leg joint angles, ``touch_prev`` the touch sensed at the
+    previous step (zeros at the first), ``ctrl_out`` MuJoCo's control vector to write.
+    Per step the loop does one controller call, one ``mj_step`` and two buffer copies.
+    """
+    m = body.model
+    d = mujoco.MjData(m)
+    qs, vs = body.qpos_start, body.qvel_start
+    q = d.qpos[qs:qs + N_JOINTS]
+    touch = d.sensordata[:N_LEGS]  # after mj_step: sensed at the state before that step
+    ctrl = d.ctrl
+    states = np.empty((n_steps, mujoco.mj_stateSize(m, _STATE)))
+    acts = np.empty((n_steps, N_MUSCLES))
+    sens = np.empty((n_steps, N_LEGS))
+    s0 = initial_state(body)
+    step, get_state = mujoco.mj_step, mujoco.mj_getState
+    for t in range(n_steps):
+        controller(t, q, touch, ctrl)
+        acts[t] = ctrl
+        step(m, d)
+        sens[t] = touch
+        get_state(m, d, states[t], _STATE)
+    np.clip(acts, 0.0, 1.0, out=acts)  # what MuJoCo applied (ctrllimited)
+    _check(body, states[:, 0], states, what)
+    del vs
+    return _split(body, s0, states, sens, acts)
