@@ -1,0 +1,24 @@
+# G2P quadruped study: scaling babbling -> per-case babbling -> learning (refinements per case,
+# in curriculum order) -> frozen-model backward tests -> tables -> statistics, figures, summary.
+# Full study: `snakemake --cores 2`; quick preset: add `--configfile config/quick.yaml`.
+
+configfile: "config/config.yaml"
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/audit.smk"
+include: "workflow/rules/babble.smk"
+include: "workflow/rules/learn.smk"
+include: "workflow/rules/backward.smk"
+include: "workflow/rules/tables.smk"
+include: "workflow/rules/report.smk"
+
+
+rule all:
+    input:
+        "results/tables/forward.parquet",
+        "results/tables/backward.parquet",
+        "results/tables/anova.parquet",
+        "results/figures",
+        "results/summary.md",
+    default_target: True

@@ -1,0 +1,244 @@
+"""Forward-learning curves (paper Fig. 2) and backward-generalization box plots (Fig. 3).
+
+Figures are built on ``matplotlib.figure.Figure`` with an Agg canvas, never through pyplot, so
+no figure is registered globally: making dozens leaks nothing and needs no screen. Files are
+written to a temporary name beside the target and then renamed, so a reader never sees a
+half-written figure.
+"""
+
+from __future__ import annotations
+
+import os
+import secrets
+import warnings
+from pathlib import Path
+
+import matplotlib as mpl
+import polars as pl
+import seaborn as sns
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
+
+from g2p.stats import (
+    COMPARISONS,
+    RAD_TO_DEG,
+    Comparison,
+    as_comparison,
+    curriculum_cases,
+    level_frames,
+    ordered_cases,
+    star_labels,
+)
+
+Y_LABEL = "joint-angle RMSE (deg)"
+FORMATS: tuple[str, ...] = ("png", "svg")
+
+
+def _palette(comp: Comparison) -> dict[str, tuple[float, float, float]]:
+    """Fixed colours per level so every figure of a comparison reads the same way."""
+    colours = sns.color_palette("colorblind", 2)
+    return {comp.level_a.label: colours[0], comp.level_b.label: colours[1]}
+
+
+def _levels_frame(df: pl.DataFrame, comp: Comparison, task: str, curriculum: str) -> pl.DataFrame:
+    """The comparison's two levels for one task and curriculum, labelled, in degrees."""
+    df = df.filter((pl.col("task") == task) & (pl.col("curriculum") == curriculum))
+    parts = level_frames(df, comp)
+    if any(p.is_empty() for p in parts):
+        return df.clear().with_columns(pl.lit("").alias("level"))
+    return pl.concat(parts).with_columns((pl.col("rmse_rad") * RAD_TO_DEG).alias("rmse_deg"))
+
+
+def has_levels(df: pl.DataFrame, comparison: Comparison | str, task: str, curriculum: str) -> bool:
+    """Whether both levels of the comparison have rows for this task and curriculum."""
+    return not _levels_frame(df, as_comparison(comparison), task, curriculum).is_empty()
+
+
+def _new_figure(width: float, height: float) -> Figure:
+    fig = Figure(figsize=(width, height), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def save_figure(fig: Figure, path_stem: str | Path) -> list[Path]:
+    """Write ``path_stem``.png and .svg atomically (temp file in the same dir, then rename)."""
+    stem = Path(path_stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    written = []
+    for fmt in FORMATS:
+        target = stem.with_name(f"{stem.name}.{fmt}")
+        # A unique name (not mkstemp, whose 0600 mode would survive the rename).
+        tmp = target.with_name(f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
+        try:
+            # Fixed SVG ids and no dates keep reruns byte-identical.
+            with mpl.rc_context({"svg.hashsalt": "g2p"}):
+                metadata = {"Date": None} if fmt == "svg" else None
+                fig.savefig(tmp, format=fmt, dpi=150, metadata=metadata)
+            os.replace(tmp, target)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
+        written.append(target)
+    return written
+
+
+def forward_figure(
+    forward: pl.DataFrame,
+    comparison: Comparison | str,
+    task: str,
+    curriculum: str,
+    path_stem: str | Path,
+) -> Figure:
+    """Fig. 2: error vs refinement, one column per case in curriculum order, mean +- sd.
+
+    Returns the (already saved, pyplot-free) Figure so callers and tests can inspect it.
+    """
+    comp = as_comparison(comparison)
+    data = _levels_frame(forward, comp, task, curriculum)
+    if data.is_empty():
+        raise ValueError(f"{comp.name}: a level has no forward data for {task}/{curriculum}")
+    cases = [c for c in curriculum_cases(forward, task, curriculum) if c in set(data["case"])]
+    hue_order = [comp.level_a.label, comp.level_b.label]
+    fig = _new_figure(3.0 * len(cases) + 1.0, 3.4)
+    axes = fig.subplots(1, len(cases), sharey=True, squeeze=False)[0]
+    for i, (ax, case) in enumerate(zip(axes, cases, strict=True)):
+        sns.lineplot(
+            data=data.filter(pl.col("case") == case).to_pandas(),
+            x="refinement",
+            y="rmse_deg",
+            hue="level",
+            hue_order=hue_order,
+            palette=_palette(comp),
+            estimator="mean",
+            errorbar="sd",
+            marker="o",
+            ax=ax,
+            legend=i == 0,
+        )
+        ax.set_title(case)
+        ax.set_xlabel("refinement")
+        ax.set_ylabel(Y_LABEL if i == 0 else "")
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    if axes[0].get_legend() is not None:
+        axes[0].get_legend().set_title("")
+    fig.suptitle(
+        f"{task} {curriculum}: forward learning, {comp.level_a.label} vs {comp.level_b.label}"
+    )
+    save_figure(fig, path_stem)
+    return fig
+
+
+def backward_figure(
+    backward: pl.DataFrame,
+    anova: pl.DataFrame,
+    comparison: Comparison | str,
+    task: str,
+    curriculum: str,
+    path_stem: str | Path,
+) -> Figure:
+    """Fig. 3: box plots of the frozen final model's error per case, ANOVA stars above.
+
+    Cases are in canonical order (air, floor, light, heavy) so both curricula read alike.
+    A finite p above 0.05 is marked 'n.s.'; a case without a test is left unmarked.
+    """
+    comp = as_comparison(comparison)
+    data = _levels_frame(backward, comp, task, curriculum)
+    if data.is_empty():
+        raise ValueError(f"{comp.name}: a level has no backward data for {task}/{curriculum}")
+    cases = ordered_cases(data["case"])
+    labels = star_labels(anova, comp, task, curriculum, metric="backward")
+    fig = _new_figure(1.6 * len(cases) + 2.5, 3.8)
+    ax = fig.subplots()
+    with warnings.catch_warnings():
+        # seaborn 0.13 passes matplotlib 3.11's deprecated ``vert``; nothing for us to fix.
+        warnings.filterwarnings("ignore", message=".*vert.*", category=DeprecationWarning)
+        sns.boxplot(
+            data=data.to_pandas(),
+            x="case",
+            y="rmse_deg",
+            hue="level",
+            order=cases,
+            hue_order=[comp.level_a.label, comp.level_b.label],
+            palette=_palette(comp),
+            ax=ax,
+        )
+    finite = data.filter(pl.col("rmse_deg").is_finite())
+    tops = dict(finite.group_by("case").agg(pl.col("rmse_deg").max()).iter_rows())
+    if tops:
+        low, high = float(finite["rmse_deg"].min()), max(tops.values())
+        pad = 0.04 * ((high - low) or abs(high) or 1.0)
+        for x, case in enumerate(cases):
+            if labels.get(case) and case in tops:
+                ax.text(x, tops[case] + pad, labels[case], ha="center", va="bottom", fontsize=12)
+        ax.set_ylim(top=high + 4 * pad)
+    ax.set_xlabel("case")
+    ax.set_ylabel(Y_LABEL)
+    if ax.get_legend() is not None:
+        ax.get_legend().set_title("")
+    ax.set_title(
+        f"{task} {curriculum}: backward generalization, {comp.level_a.label} vs "
+        f"{comp.level_b.label}"
+    )
+    save_figure(fig, path_stem)
+    return fig
+
+
+def _pairs(*frames: pl.DataFrame) -> list[tuple[str, str]]:
+    pairs: set[tuple[str, str]] = set()
+    for df in frames:
+        pairs.update(df.select("task", "curriculum").unique().iter_rows())
+    return sorted(pairs)
+
+
+def all_figures(
+    forward: pl.DataFrame,
+    backward: pl.DataFrame,
+    anova: pl.DataFrame,
+    out_dir: str | Path,
+) -> list[Path]:
+    """Every forward and backward figure for each task x curriculum x comparison with data.
+
+    Named ``{out_dir}/{task}_{curriculum}_forward_{comparison}`` (and ``_backward_``); returns
+    every written file (PNG and SVG).
+    """
+    out = Path(out_dir)
+    written: list[Path] = []
+    for task, curriculum in _pairs(forward, backward):
+        for comp in COMPARISONS:
+            if has_levels(forward, comp, task, curriculum):
+                stem = out / f"{task}_{curriculum}_forward_{comp.name}"
+                forward_figure(forward, comp, task, curriculum, stem)
+                written.extend(stem.with_name(f"{stem.name}.{f}") for f in FORMATS)
+            if has_levels(backward, comp, task, curriculum):
+                stem = out / f"{task}_{curriculum}_backward_{comp.name}"
+                backward_figure(backward, anova, comp, task, curriculum, stem)
+                written.extend(stem.with_name(f"{stem.name}.{f}") for f in FORMATS)
+    return written
+
+
+def audit_figure(postures: pl.DataFrame, task_box: dict, path: Path) -> Figure:
+    """Settled postures (held activations) and babbling postures per case, over the task box.
+
+    One column per case, one (thigh, shin) scatter with all four legs pooled, the cyclical task's
+    joint box drawn: what the design pass had to make reachable.
+    """
+    cases = list(dict.fromkeys(postures["case"].to_list()))
+    fig = _new_figure(3.2 * len(cases), 3.4)
+    axes = fig.subplots(1, len(cases), sharex=True, sharey=True, squeeze=False)[0]
+    (t0, t1), (s0, s1) = task_box["thigh_range"], task_box["shin_range"]
+    for ax, case in zip(axes, cases, strict=True):
+        sub = postures.filter(pl.col("case") == case)
+        for source, colour, size in (("babble", "0.7", 2), ("hold", "C3", 6)):
+            part = sub.filter(pl.col("source") == source)
+            th = part.select(pl.col("^q_.*_thigh$")).to_numpy().ravel()
+            sh = part.select(pl.col("^q_.*_shin$")).to_numpy().ravel()
+            ax.scatter(th, sh, s=size, c=colour, label=source, linewidths=0)
+        ax.add_patch(mpl.patches.Rectangle((t0, s0), t1 - t0, s1 - s0, fill=False, ec="k"))
+        ax.set_title(case)
+        ax.set_xlabel("thigh angle (rad)")
+    axes[0].set_ylabel("shin angle (rad)")
+    axes[0].legend(loc="lower left", fontsize=7, markerscale=2)
+    path = Path(path)
+    save_figure(fig, path.with_suffix(""))
+    return fig

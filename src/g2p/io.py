@@ -1,0 +1,124 @@
+"""Datasets and provenance: atomic Parquet writes that carry where they came from.
+
+Every Parquet file holds, in its schema metadata under ``g2p``, the config hash of what made it,
+the seed, the package versions and the git commit. Files are written to a temporary name and
+renamed, so a killed job never leaves a half-written file that looks finished; a truncated or
+foreign file makes the reader fail with a message naming it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import tempfile
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+import polars as pl
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+PACKAGES = ("g2p", "mujoco", "torch", "numpy", "polars", "pyarrow", "statsmodels", "snakemake")
+META_KEY = b"g2p"
+
+
+def package_versions() -> dict[str, str]:
+    out = {}
+    for p in PACKAGES:
+        try:
+            out[p] = metadata.version(p)
+        except metadata.PackageNotFoundError:
+            out[p] = "not installed"
+    return out
+
+
+def git_commit(cwd: str | Path | None = None) -> str:
+    """The commit of the working tree (``+dirty`` if it has changes), or 'unknown'."""
+    try:
+        kw = dict(cwd=cwd, capture_output=True, text=True, timeout=10)
+        head = subprocess.run(["git", "rev-parse", "HEAD"], check=True, **kw).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                               check=True, **kw).stdout.strip()
+        return head + ("+dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def provenance(config_hash: str, seed: int | None, **extra) -> dict:
+    """The metadata every dataset carries."""
+    return {"config_hash": config_hash, "seed": seed, "packages": package_versions(),
+            "git_commit": git_commit(), **extra}
+
+
+def _atomic(path: Path, write) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def write_parquet(df: pl.DataFrame, path: str | Path, meta: dict) -> None:
+    """Write ``df`` atomically with ``meta`` (JSON) in the Parquet schema metadata."""
+    table = df.to_arrow()
+    table = table.replace_schema_metadata({**(table.schema.metadata or {}),
+                                           META_KEY: json.dumps(meta, default=str).encode()})
+    _atomic(Path(path), lambda tmp: pq.write_table(table, tmp, compression="zstd"))
+
+
+def read_parquet(path: str | Path) -> pl.DataFrame:
+    """Read a dataset; a missing, truncated or corrupted file raises naming it."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"dataset {path} does not exist")
+    try:
+        return pl.from_arrow(pq.read_table(path))
+    except (pa.ArrowException, OSError, ValueError) as e:
+        raise ValueError(f"dataset {path} is unreadable (truncated or corrupted?): {e}") from e
+
+
+def read_meta(path: str | Path) -> dict:
+    """The provenance metadata of a dataset."""
+    path = Path(path)
+    try:
+        md = pq.read_schema(path).metadata or {}
+    except (pa.ArrowException, OSError) as e:
+        raise ValueError(f"dataset {path} is unreadable (truncated or corrupted?): {e}") from e
+    if META_KEY not in md:
+        raise ValueError(f"dataset {path} has no g2p provenance metadata")
+    return json.loads(md[META_KEY])
+
+
+def save_npz(path: str | Path, **arrays: np.ndarray) -> None:
+    """Atomic ``np.savez``."""
+    def write(tmp: str) -> None:
+        with open(tmp, "wb") as f:
+            np.savez(f, **arrays)
+    _atomic(Path(path), write)
+
+
+def load_npz(path: str | Path) -> dict[str, np.ndarray]:
+    path = Path(path)
+    try:
+        with np.load(path) as z:
+            return {k: z[k] for k in z.files}
+    except (OSError, ValueError, EOFError) as e:
+        raise ValueError(f"array file {path} is unreadable (truncated or corrupted?): {e}") from e
+
+
+def trial_frame(trial, **labels) -> pl.DataFrame:
+    """A trial's per-step record as a table (float32 signals), with constant label columns."""
+    cols = {k: v.astype(np.float32) for k, v in trial.columns().items()}
+    cols["time"] = trial.time.astype(np.float64)
+    df = pl.DataFrame(cols)
+    if labels:
+        df = df.with_columns([pl.lit(v).alias(k) for k, v in labels.items()]).select(
+            [*labels, *cols])
+    return df

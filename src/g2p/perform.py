@@ -1,0 +1,73 @@
+"""Performing the task (G2P step 3): the inverse map's affine export drives the body.
+
+Kept apart from the learning loop so that the frozen-model backward test needs only the exported
+map (plain arrays), not the training framework.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from g2p import body as body_mod
+from g2p.config import Configuration, rng
+from g2p.controller import AffineController
+from g2p.metrics import rmse
+from g2p.sim import SimulationError, Trial, run_closed_loop
+from g2p.tasks import Desired, desired
+
+
+class DivergedError(RuntimeError):
+    """A trial of the learning loop diverged; the run stops and nothing is recorded."""
+
+
+@dataclass
+class Attempt:
+    """One attempt at the task: where, when in learning, its error and its per-step record.
+
+    ``stage`` and ``refinement`` are -1 for backward tests.
+    """
+
+    stage: int
+    case: str
+    refinement: int
+    rmse_rad: float
+    trial: Trial
+    target: Desired
+
+
+def task_trajectory(cfg: dict, task: str, case: str, seed: int, backward: bool,
+                    dt: float) -> Desired:
+    """The task in ``case``: p2p targets from (seed, case), or (seed, 'backward', case)."""
+    stream = ("p2p", "backward", case) if backward else ("p2p", case)
+    return desired(task, cfg["task"], dt, rng(seed, *stream))
+
+
+def attempt(cfg: dict, W: np.ndarray, b: np.ndarray, conf: Configuration, case: str,
+            target: Desired, label: str) -> Trial:
+    """Run the task once in closed loop with the affine map ``act = W x + b``."""
+    body = body_mod.load_case(cfg, case)
+    fb = cfg["feedback"]
+    ctl = AffineController(W, b, target.q, target.dq, target.ddq, body.dt, conf.feedback,
+                           (fb["kp"], fb["ki"], fb["kd"]), conf.tactile)
+    try:
+        return run_closed_loop(body, ctl.step, len(target), what=label)
+    except SimulationError as e:
+        raise DivergedError(str(e)) from e
+
+
+def score(cfg: dict, target: Desired, trial: Trial) -> float:
+    return rmse(target.q, trial.q, cfg["learn"]["error_window"])
+
+
+def backward(cfg: dict, W: np.ndarray, b: np.ndarray, conf: Configuration, task: str,
+             cases: list[str], seed: int) -> list[Attempt]:
+    """The frozen final map attempts every case's task once; nothing is learned."""
+    out = []
+    for case in cases:
+        body = body_mod.load_case(cfg, case)
+        target = task_trajectory(cfg, task, case, seed, backward=True, dt=body.dt)
+        trial = attempt(cfg, W, b, conf, case, target, f"backward test, case {case!r}")
+        out.append(Attempt(-1, case, -1, score(cfg, target, trial), trial, target))
+    return out

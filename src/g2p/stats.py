@@ -1,0 +1,288 @@
+"""One-way ANOVAs between the two levels of each compared factor (STUDY section 6).
+
+The comparisons are data (``COMPARISONS``) so that the figures and the summary test and draw
+exactly the same groups as the statistics. Every test is per metric, task, curriculum and case.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+import polars as pl
+from statsmodels.stats.oneway import anova_oneway
+
+#: Columns that identify one configuration (plus its task and curriculum).
+CONFIG_COLS: tuple[str, ...] = ("curriculum", "task", "feedback", "tactile", "ann")
+
+#: Canonical easy-to-hard case order, used wherever no curriculum order applies (backward).
+CASE_ORDER: tuple[str, ...] = ("air", "floor", "light", "heavy")
+
+METRICS: tuple[str, ...] = ("backward", "forward_final")
+
+RAD_TO_DEG = 180.0 / math.pi
+
+ANOVA_SCHEMA: dict[str, pl.DataType] = {
+    "metric": pl.String(),
+    "task": pl.String(),
+    "curriculum": pl.String(),
+    "case": pl.String(),
+    "comparison": pl.String(),
+    "level_a": pl.String(),
+    "level_b": pl.String(),
+    "mean_a": pl.Float64(),
+    "mean_b": pl.Float64(),
+    "sd_a": pl.Float64(),
+    "sd_b": pl.Float64(),
+    "n_a": pl.Int64(),
+    "n_b": pl.Int64(),
+    "F": pl.Float64(),
+    "p": pl.Float64(),
+    "stars": pl.String(),
+}
+
+
+@dataclass(frozen=True)
+class Level:
+    """One side of a comparison: a readable label and the column values that select it."""
+
+    label: str
+    filters: Mapping[str, object]
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Two levels of one factor, every other factor held fixed by the level filters."""
+
+    name: str
+    level_a: Level
+    level_b: Level
+    description: str = ""
+
+
+COMPARISONS: tuple[Comparison, ...] = (
+    Comparison(
+        "feedback",
+        Level("feedback on", {"feedback": True, "tactile": False, "ann": "multi"}),
+        Level("feedback off", {"feedback": False, "tactile": False, "ann": "multi"}),
+        "(a) feedback on vs off; multi ANN, no tactile",
+    ),
+    # The paper only says "multi vs single"; we hold feedback on and tactile off.
+    Comparison(
+        "ann",
+        Level("multi", {"feedback": True, "tactile": False, "ann": "multi"}),
+        Level("single", {"feedback": True, "tactile": False, "ann": "single"}),
+        "(b) multi vs single ANN; feedback on, no tactile",
+    ),
+    Comparison(
+        "tactile",
+        Level("tactile on", {"feedback": False, "tactile": True, "ann": "multi"}),
+        Level("tactile off", {"feedback": False, "tactile": False, "ann": "multi"}),
+        "(c) tactile on vs off; no feedback, multi ANN",
+    ),
+    Comparison(
+        "best_vs_worst",
+        Level("best", {"feedback": True, "tactile": True, "ann": "multi"}),
+        Level("worst", {"feedback": False, "tactile": False, "ann": "single"}),
+        "(d) best (feedback, tactile, multi) vs worst (none of them, single ANN)",
+    ),
+    Comparison(
+        "hybrid_vs_multi",
+        Level("hybrid", {"feedback": True, "tactile": True, "ann": "hybrid"}),
+        Level("multi", {"feedback": True, "tactile": True, "ann": "multi"}),
+        "(e) hybrid vs multi ANN; feedback on, tactile on",
+    ),
+)
+
+
+def comparison_by_name(name: str) -> Comparison:
+    """Look a comparison up by name so callers can pass either the name or the object."""
+    for comp in COMPARISONS:
+        if comp.name == name:
+            return comp
+    raise KeyError(f"unknown comparison {name!r}; known: {[c.name for c in COMPARISONS]}")
+
+
+def as_comparison(comparison: Comparison | str) -> Comparison:
+    """Accept a Comparison or its name."""
+    return comparison if isinstance(comparison, Comparison) else comparison_by_name(comparison)
+
+
+def select_level(df: pl.DataFrame, level: Level) -> pl.DataFrame:
+    """Rows of ``df`` matching every column value of the level's filter."""
+    expr = pl.lit(True)
+    for col, value in level.filters.items():
+        expr = expr & (pl.col(col) == value)
+    return df.filter(expr)
+
+
+def level_frames(
+    df: pl.DataFrame, comp: Comparison, column: str = "level"
+) -> tuple[pl.DataFrame, pl.DataFrame]:
+    """The rows of each level, with the level's label in ``column`` (for plots and tables)."""
+    a, b = (
+        select_level(df, level).with_columns(pl.lit(level.label).alias(column))
+        for level in (comp.level_a, comp.level_b)
+    )
+    return a, b
+
+
+def case_sort_key(case: str) -> tuple[int, str]:
+    """Sort cases in the canonical order, unknown cases last and alphabetically."""
+    return (CASE_ORDER.index(case), "") if case in CASE_ORDER else (len(CASE_ORDER), case)
+
+
+def ordered_cases(cases: Iterable[str]) -> list[str]:
+    """Distinct cases in canonical order."""
+    return sorted(set(cases), key=case_sort_key)
+
+
+def curriculum_cases(forward: pl.DataFrame, task: str, curriculum: str) -> list[str]:
+    """Cases of one curriculum in the order they were learnt (by ``stage``)."""
+    rows = (
+        forward.filter((pl.col("task") == task) & (pl.col("curriculum") == curriculum))
+        .group_by("case")
+        .agg(pl.col("stage").min())
+        .sort("stage", "case")
+    )
+    return rows["case"].to_list()
+
+
+def final_forward(forward: pl.DataFrame) -> pl.DataFrame:
+    """Per configuration, seed and case, the row with that case's highest refinement.
+
+    This is the error at the end of a case's forward learning ('forward_final').
+    """
+    keys = [*CONFIG_COLS, "seed", "case"]
+    return forward.filter(pl.col("refinement") == pl.col("refinement").max().over(keys))
+
+
+def stars(p: float) -> str:
+    """Significance stars with inclusive edges: '**' p <= 0.01, '*' p <= 0.05, else ''."""
+    if p is None or not math.isfinite(p):
+        return ""
+    if p <= 0.01:
+        return "**"
+    if p <= 0.05:
+        return "*"
+    return ""
+
+
+def star_label(p: float, not_significant: str = "n.s.") -> str:
+    """Figure annotation: stars, ``not_significant`` for a finite p > 0.05, '' when untested."""
+    if p is None or not math.isfinite(p):
+        return ""
+    return stars(p) or not_significant
+
+
+def star_labels(
+    anova: pl.DataFrame,
+    comparison: Comparison | str,
+    task: str,
+    curriculum: str,
+    metric: str = "backward",
+    not_significant: str = "n.s.",
+) -> dict[str, str]:
+    """Case -> annotation for one comparison's figure, read from an ``anova_table``."""
+    comp = as_comparison(comparison)
+    rows = anova.filter(
+        (pl.col("metric") == metric)
+        & (pl.col("task") == task)
+        & (pl.col("curriculum") == curriculum)
+        & (pl.col("comparison") == comp.name)
+    )
+    return {
+        row["case"]: star_label(row["p"], not_significant) for row in rows.iter_rows(named=True)
+    }
+
+
+def _finite(values: pl.Series) -> np.ndarray:
+    """Finite values only: a null or NaN RMSE carries no error to compare."""
+    arr = values.cast(pl.Float64).drop_nulls().to_numpy()
+    return arr[np.isfinite(arr)]
+
+
+def _sd(x: np.ndarray) -> float:
+    return float(np.std(x, ddof=1)) if x.size >= 2 else math.nan
+
+
+def oneway_anova(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
+    """F and p of a classic (equal-variance) one-way ANOVA; NaN for degenerate groups.
+
+    Degenerate: either group has fewer than 2 values, or both have zero variance (F undefined
+    or infinite, which would otherwise be reported as a spurious p = 0).
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    if a.size < 2 or b.size < 2 or (np.ptp(a) == 0 and np.ptp(b) == 0):
+        return math.nan, math.nan
+    res = anova_oneway([a, b], use_var="equal", welch_correction=False)
+    return float(res.statistic), float(res.pvalue)
+
+
+def _metric_frames(forward: pl.DataFrame, backward: pl.DataFrame) -> dict[str, pl.DataFrame]:
+    return {"backward": backward, "forward_final": final_forward(forward)}
+
+
+def _tests_for(metric: str, df: pl.DataFrame, comp: Comparison) -> list[dict[str, object]]:
+    """Rows for one metric and comparison; cells where a level has no data are skipped."""
+    da = select_level(df, comp.level_a)
+    db = select_level(df, comp.level_b)
+    if da.is_empty() or db.is_empty():
+        return []
+    keys = ("task", "curriculum", "case")
+    cells_a = {k: g["rmse_rad"] for k, g in da.group_by(keys)}
+    cells_b = {k: g["rmse_rad"] for k, g in db.group_by(keys)}
+    rows = []
+    for key in cells_a.keys() & cells_b.keys():
+        a, b = _finite(cells_a[key]), _finite(cells_b[key])
+        f_stat, p = oneway_anova(a, b)
+        task, curriculum, case = key
+        rows.append(
+            {
+                "metric": metric,
+                "task": task,
+                "curriculum": curriculum,
+                "case": case,
+                "comparison": comp.name,
+                "level_a": comp.level_a.label,
+                "level_b": comp.level_b.label,
+                "mean_a": float(a.mean()) if a.size else math.nan,
+                "mean_b": float(b.mean()) if b.size else math.nan,
+                "sd_a": _sd(a),
+                "sd_b": _sd(b),
+                "n_a": int(a.size),
+                "n_b": int(b.size),
+                "F": f_stat,
+                "p": p,
+                "stars": stars(p),
+            }
+        )
+    return rows
+
+
+def anova_table(forward: pl.DataFrame, backward: pl.DataFrame) -> pl.DataFrame:
+    """Every comparison's one-way ANOVA per metric, task, curriculum and case (radians).
+
+    'backward' tests the frozen final model's RMSE; 'forward_final' the RMSE after each case's
+    last refinement. Rows are ordered by metric, task, curriculum, comparison, case.
+    """
+    rows: list[dict[str, object]] = []
+    for metric, df in _metric_frames(forward, backward).items():
+        for comp in COMPARISONS:
+            rows.extend(_tests_for(metric, df, comp))
+    if not rows:
+        return pl.DataFrame(schema=ANOVA_SCHEMA)
+    comp_rank = {c.name: i for i, c in enumerate(COMPARISONS)}
+    rows.sort(
+        key=lambda r: (
+            METRICS.index(str(r["metric"])),
+            r["task"],
+            r["curriculum"],
+            comp_rank[str(r["comparison"])],
+            case_sort_key(str(r["case"])),
+        )
+    )
+    return pl.DataFrame(rows, schema=ANOVA_SCHEMA)

@@ -1,0 +1,304 @@
+"""results/summary.md: headline numbers and the paper's claims, all computed from the tables.
+
+Nothing here is typed in: every number and every verdict comes from the forward and backward
+tables and the ANOVA table, so a rerun with different data gives a different summary.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import polars as pl
+
+from g2p.stats import (
+    CONFIG_COLS,
+    RAD_TO_DEG,
+    Comparison,
+    as_comparison,
+    case_sort_key,
+    comparison_by_name,
+    level_frames,
+    ordered_cases,
+)
+
+#: The paper's headline: the best configuration's joint-angle RMSE stays below this (degrees).
+HEADLINE_DEG = 4.0
+
+#: Significance level of every claim.
+ALPHA = 0.05
+
+META_FIELDS: tuple[tuple[str, str], ...] = (
+    ("date", "date"),
+    ("command", "command"),
+    ("config_hash", "config hash"),
+    ("commit", "commit"),
+)
+
+
+@dataclass(frozen=True)
+class Claim:
+    """A claim of the paper: level_a has the lower error, at p <= ALPHA, in each tested case."""
+
+    number: int
+    title: str
+    comparison: str
+    metrics: tuple[str, ...] = ("backward", "forward_final")
+    cases: tuple[str, ...] | None = None  # None: every case
+
+
+CLAIMS: tuple[Claim, ...] = (
+    Claim(1, "feedback lowers the error", "feedback"),
+    Claim(2, "multi beats single", "ann"),
+    Claim(
+        3,
+        "tactile helps in the extreme cases (air, heavy), backward",
+        "tactile",
+        metrics=("backward",),
+        cases=("air", "heavy"),
+    ),
+    Claim(4, "best beats worst in every case, forward and backward", "best_vs_worst"),
+    Claim(5, "hybrid beats multi (extra, not in the paper)", "hybrid_vs_multi"),
+)
+
+
+def _finite_rmse() -> pl.Expr:
+    return pl.col("rmse_rad").is_not_null() & pl.col("rmse_rad").is_finite()
+
+
+def headline_table(backward: pl.DataFrame) -> pl.DataFrame:
+    """Backward RMSE (degrees) of the best and worst configurations per task, curriculum, case.
+
+    Columns: task, curriculum, config ('best'/'worst'), case, mean_deg, sd_deg (ddof=1; NaN for
+    a single seed), n (seeds with a finite RMSE).
+    """
+    comp = comparison_by_name("best_vs_worst")
+    parts = level_frames(backward, comp, column="config")
+    schema = {
+        "task": pl.String(),
+        "curriculum": pl.String(),
+        "config": pl.String(),
+        "case": pl.String(),
+        "mean_deg": pl.Float64(),
+        "sd_deg": pl.Float64(),
+        "n": pl.Int64(),
+    }
+    data = pl.concat(parts).filter(_finite_rmse())
+    if data.is_empty():
+        return pl.DataFrame(schema=schema)
+    deg = pl.col("rmse_rad") * RAD_TO_DEG
+    table = (
+        data.group_by("task", "curriculum", "config", "case")
+        .agg(
+            deg.mean().alias("mean_deg"),
+            deg.std(ddof=1).fill_null(math.nan).alias("sd_deg"),
+            pl.len().cast(pl.Int64).alias("n"),
+        )
+        .with_columns(
+            pl.col("config").replace_strict({"best": 0, "worst": 1}).alias("_c"),
+            pl.col("case")
+            .map_elements(lambda c: case_sort_key(c)[0], return_dtype=pl.Int64)
+            .alias("_k"),
+        )
+        .sort("task", "curriculum", "_c", "_k", "case")
+        .drop("_c", "_k")
+    )
+    return table.select(list(schema)).cast(schema)
+
+
+def _fmt(x: float | None, digits: int = 2) -> str:
+    return "n/a" if x is None or not math.isfinite(x) else f"{x:.{digits}f}"
+
+
+def _fmt_p(p: float | None) -> str:
+    return "n/a" if p is None or not math.isfinite(p) else f"{p:.3g}"
+
+
+def verdict(k: int, n: int) -> str:
+    """'holds' if all n cases hold, 'does not hold' if none, else 'partly (k of n cases)'."""
+    if n == 0:
+        return "not tested (no data)"
+    if k == n:
+        return "holds"
+    if k == 0:
+        return "does not hold"
+    return f"partly ({k} of {n} cases)"
+
+
+def case_holds(row: Mapping[str, object]) -> bool:
+    """Level a has the lower mean error and the ANOVA is significant at ALPHA."""
+    p, mean_a, mean_b = row["p"], row["mean_a"], row["mean_b"]
+    if p is None or mean_a is None or mean_b is None:
+        return False
+    return bool(math.isfinite(p) and p <= ALPHA and mean_a < mean_b)
+
+
+def _meta_lines(meta: Mapping[str, object]) -> list[str]:
+    lines = [f"- {label}: `{meta.get(key, 'unknown')}`" for key, label in META_FIELDS]
+    known = {key for key, _ in META_FIELDS}
+    lines += [f"- {key}: `{value}`" for key, value in meta.items() if key not in known]
+    return lines
+
+
+def _data_line(forward: pl.DataFrame, backward: pl.DataFrame) -> str:
+    """What the summary rests on, so a thin run (few seeds, missing configs) shows."""
+    both = pl.concat([forward.select("task", "curriculum"), backward.select("task", "curriculum")])
+    tasks = ", ".join(sorted(set(both["task"]))) or "none"
+    curricula = ", ".join(sorted(set(both["curriculum"]))) or "none"
+    keys = list(CONFIG_COLS)
+    seeds = backward.group_by(keys).agg(pl.col("seed").n_unique())["seed"]
+    if seeds.is_empty():
+        seed_txt = "none"
+    else:
+        seed_txt = (
+            str(seeds.min()) if seeds.min() == seeds.max() else f"{seeds.min()}-{seeds.max()}"
+        )
+    configs = backward.select(keys).unique().height
+    return (
+        f"Data: {forward.height} forward rows, {backward.height} backward rows; tasks: {tasks}; "
+        f"curricula: {curricula}; {configs} configurations with backward results; seeds per "
+        f"configuration: {seed_txt}."
+    )
+
+
+def _headline_section(table: pl.DataFrame) -> list[str]:
+    comp = comparison_by_name("best_vs_worst")
+    lines = [
+        "## Headline: best vs worst configuration (backward generalization)",
+        "",
+        f"{comp.description}. Backward RMSE of the frozen final model over all 8 joints, "
+        "mean ± sd over seeds, degrees.",
+        "",
+    ]
+    overall: list[tuple[str, str, bool, float, str]] = []
+    for (task, curriculum), group in table.group_by("task", "curriculum", maintain_order=True):
+        cells = {(r["config"], r["case"]): r for r in group.iter_rows(named=True)}
+        cases = ordered_cases(group["case"])
+        lines += [
+            f"### {task}, {curriculum}",
+            "",
+            "| case | best (deg) | n best | worst (deg) | n worst |",
+            "| --- | --- | --- | --- | --- |",
+        ]
+        for case in cases:
+            row = [case]
+            for config in ("best", "worst"):
+                r = cells.get((config, case))
+                row += (
+                    [f"{_fmt(r['mean_deg'])} ± {_fmt(r['sd_deg'])}", str(r["n"])]
+                    if r
+                    else ["n/a", "0"]
+                )
+            lines.append("| " + " | ".join(row) + " |")
+        best = group.filter(pl.col("config") == "best")
+        lines.append("")
+        if best.is_empty():
+            lines.append(
+                f"Headline check (best below {HEADLINE_DEG:g} deg in every case): "
+                "not tested (no best-configuration data)"
+            )
+        else:
+            worst_row = best.sort("mean_deg", descending=True, nulls_last=True).row(0, named=True)
+            ok = bool((best["mean_deg"] < HEADLINE_DEG).all())
+            overall.append((task, curriculum, ok, worst_row["mean_deg"], worst_row["case"]))
+            lines.append(
+                f"Headline check (best below {HEADLINE_DEG:g} deg in every case): "
+                f"**{'yes' if ok else 'no'}** (max {_fmt(worst_row['mean_deg'])} deg, in "
+                f"{worst_row['case']})"
+            )
+        lines.append("")
+    if overall:
+        n_ok = sum(ok for _, _, ok, _, _ in overall)
+        top = max(overall, key=lambda o: o[3] if math.isfinite(o[3]) else math.inf)
+        lines += [
+            f"**Paper's headline (best configuration below {HEADLINE_DEG:g} deg in every case): "
+            f"{'yes' if n_ok == len(overall) else 'no'}** — {n_ok} of {len(overall)} task x "
+            f"curriculum pairs; max {_fmt(top[3])} deg ({top[0]}, {top[1]}, {top[4]}).",
+            "",
+        ]
+    else:
+        lines += ["**Paper's headline: not tested (no best-configuration data).**", ""]
+    return lines
+
+
+def _deg(x: float | None) -> float | None:
+    return None if x is None else x * RAD_TO_DEG
+
+
+def _case_cell(row: Mapping[str, object]) -> str:
+    """'air ✓ (3.10 vs 5.20 deg, p=0.0012 **)': the evidence behind one case's verdict."""
+    mark = "✓" if case_holds(row) else "✗"
+    star = f" {row['stars']}" if row["stars"] else ""
+    return (
+        f"{row['case']} {mark} ({_fmt(_deg(row['mean_a']))} vs "
+        f"{_fmt(_deg(row['mean_b']))} deg, p={_fmt_p(row['p'])}{star})"
+    )
+
+
+def _claim_section(claim: Claim, anova: pl.DataFrame) -> list[str]:
+    comp: Comparison = as_comparison(claim.comparison)
+    rows = anova.filter(
+        (pl.col("comparison") == comp.name) & pl.col("metric").is_in(list(claim.metrics))
+    )
+    if claim.cases is not None:
+        rows = rows.filter(pl.col("case").is_in(list(claim.cases)))
+    records = sorted(
+        rows.iter_rows(named=True),
+        key=lambda r: (
+            claim.metrics.index(r["metric"]),
+            r["task"],
+            r["curriculum"],
+            case_sort_key(r["case"]),
+        ),
+    )
+    held = [r for r in records if case_holds(r)]
+    held_cases = ", ".join(f"{r['task']}/{r['curriculum']}/{r['metric']}/{r['case']}" for r in held)
+    lines = [
+        f"### Claim {claim.number}: {claim.title}",
+        "",
+        f"{comp.description}; a case holds when {comp.level_a.label} has the lower mean error "
+        f"and p <= {ALPHA:g}.",
+        "",
+        f"**Claim {claim.number} ({claim.title}): {verdict(len(held), len(records))}**"
+        + (f" — holds in: {held_cases}" if held else ""),
+        "",
+    ]
+    groups: dict[tuple[str, str, str], list[Mapping[str, object]]] = {}
+    for r in records:
+        groups.setdefault((r["task"], r["curriculum"], r["metric"]), []).append(r)
+    for (task, curriculum, metric), group in groups.items():
+        k = sum(case_holds(r) for r in group)
+        cells = "; ".join(_case_cell(r) for r in group)
+        lines.append(
+            f"- {task} / {curriculum} / {metric}: {verdict(k, len(group))} — "
+            f"{comp.level_a.label} vs {comp.level_b.label}: {cells}"
+        )
+    lines.append("")
+    return lines
+
+
+def summary_markdown(
+    forward: pl.DataFrame,
+    backward: pl.DataFrame,
+    anova: pl.DataFrame,
+    meta: Mapping[str, object],
+) -> str:
+    """Text of results/summary.md: run metadata, headline table and check, claim verdicts."""
+    lines = [
+        "# G2P lifelong learning: results summary",
+        "",
+        *_meta_lines(meta),
+        "",
+        _data_line(forward, backward),
+        "",
+        *_headline_section(headline_table(backward)),
+        f"## The paper's claims (one-way ANOVA per case, p <= {ALPHA:g})",
+        "",
+        "Metrics: backward = frozen final model on every case; forward_final = error after "
+        "each case's last refinement. Means in degrees.",
+        "",
+    ]
+    for claim in CLAIMS:
+        lines += _claim_section(claim, anova)
+    return "\n".join(lines).rstrip() + "\n"

@@ -1,0 +1,149 @@
+"""Summary: every number and verdict follows the input tables."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import polars as pl
+import pytest
+
+from g2p.stats import anova_table
+from g2p.summary import CLAIMS, headline_table, summary_markdown, verdict
+
+DEG = math.pi / 180
+CASES = ("air", "floor", "light", "heavy")
+CONFIGS = [
+    (fb, tac, ann) for fb in (True, False) for tac in (True, False) for ann in ("single", "multi")
+]
+META = {"date": "2030-01-02", "command": "snakemake all", "config_hash": "abc123", "commit": "f00d"}
+
+
+def make_tables(
+    best_deg: float = 3.0, worst_deg: float = 10.0, other_deg: float = 6.0, seeds: int = 6
+) -> tuple[pl.DataFrame, pl.DataFrame]:
+    """Best/worst/other configurations at fixed degree levels, tiny noise."""
+    rng = np.random.default_rng(0)
+    fwd, bwd = [], []
+    for fb, tac, ann in CONFIGS:
+        if (fb, tac, ann) == (True, True, "multi"):
+            level = best_deg
+        elif (fb, tac, ann) == (False, False, "single"):
+            level = worst_deg
+        else:
+            level = other_deg - 1.0 * fb - 0.5 * (ann == "multi")
+        cfg = dict(curriculum="E2H", task="cyclical", feedback=fb, tactile=tac, ann=ann)
+        for seed in range(seeds):
+            for stage, case in enumerate(CASES):
+                noise = rng.normal(0, 0.02, 3)
+                bwd.append(dict(cfg, seed=seed, case=case, rmse_rad=(level + noise[0]) * DEG))
+                for ref in range(0 if stage else 1, 3):
+                    err = (level * (1 + 0.5 / (ref + 1)) + noise[1 + ref % 2]) * DEG
+                    fwd.append(
+                        dict(cfg, seed=seed, stage=stage, case=case, refinement=ref, rmse_rad=err)
+                    )
+    return pl.DataFrame(fwd), pl.DataFrame(bwd)
+
+
+def _summary(forward: pl.DataFrame, backward: pl.DataFrame) -> str:
+    return summary_markdown(forward, backward, anova_table(forward, backward), META)
+
+
+def _claim_line(text: str, number: int) -> str:
+    (line,) = [ln for ln in text.splitlines() if ln.startswith(f"**Claim {number} ")]
+    return line
+
+
+def test_headline_table_values() -> None:
+    _, backward = make_tables(best_deg=3.0, worst_deg=10.0)
+    table = headline_table(backward)
+    assert table.columns == ["task", "curriculum", "config", "case", "mean_deg", "sd_deg", "n"]
+    assert table.height == 2 * len(CASES)
+    assert table["config"].to_list() == ["best"] * 4 + ["worst"] * 4
+    assert table["case"].to_list()[:4] == list(CASES)
+    best = table.filter(pl.col("config") == "best")
+    assert best["mean_deg"].to_list() == pytest.approx([3.0] * 4, abs=0.05)
+    assert (table["n"] == 6).all()
+    assert (table["sd_deg"] > 0).all()
+
+
+def test_summary_headline_yes_with_best_3_deg() -> None:
+    text = _summary(*make_tables(best_deg=3.0))
+    for value in META.values():
+        assert value in text
+    assert "3.0" in text
+    assert "10.0" in text  # worst
+    assert "Paper's headline (best configuration below 4 deg in every case): yes**" in text
+    assert "**yes** (max 3.0" in text
+
+
+def test_summary_headline_no_when_best_shifted_to_6_deg() -> None:
+    text = _summary(*make_tables(best_deg=6.0))
+    assert "Paper's headline (best configuration below 4 deg in every case): no**" in text
+    assert "**no** (max 6.0" in text
+    assert "| air | 3.0" not in text
+
+
+def test_claims_hold_when_data_says_so() -> None:
+    text = _summary(*make_tables())
+    # feedback on 5.0/4.5 vs off 6.0/5.5 deg, every case: holds (2 metrics x 4 cases).
+    assert _claim_line(text, 1).split(" — ")[0].endswith(": holds**")
+    assert _claim_line(text, 2).split(" — ")[0].endswith(": holds**")
+    # tactile does nothing in the synthetic "other" configs: does not hold.
+    assert _claim_line(text, 3).endswith(": does not hold**")
+    assert _claim_line(text, 4).split(" — ")[0].endswith(": holds**")
+    # No hybrid data: reported as not tested.
+    assert "not tested (no data)" in _claim_line(text, 5)
+
+
+def test_claims_follow_data_partly() -> None:
+    forward, backward = make_tables()
+    # Feedback no longer helps in the backward heavy case: claim 1 holds in 7 of 8 tests.
+    fb_off_multi = ~pl.col("feedback") & ~pl.col("tactile") & (pl.col("ann") == "multi")
+    fb_on_multi = pl.col("feedback") & ~pl.col("tactile") & (pl.col("ann") == "multi")
+    heavy = pl.col("case") == "heavy"
+    backward = backward.with_columns(
+        pl.when(heavy & fb_on_multi)
+        .then(pl.col("rmse_rad") + 2 * DEG)
+        .otherwise("rmse_rad")
+        .alias("rmse_rad")
+    )
+    assert not backward.filter(heavy & fb_off_multi).is_empty()
+    text = _summary(forward, backward)
+    line = _claim_line(text, 1)
+    assert "partly (7 of 8 cases)" in line
+    assert "cyclical/E2H/backward/air" in line and "cyclical/E2H/backward/heavy" not in line
+    (detail,) = [ln for ln in text.splitlines() if ln.startswith("- cyclical / E2H / backward")
+                 and "feedback on vs feedback off" in ln]  # fmt: skip
+    assert "partly (3 of 4 cases)" in detail
+    assert "heavy ✗" in detail and "air ✓" in detail
+
+
+def test_tactile_claim_uses_only_air_and_heavy() -> None:
+    forward, backward = make_tables()
+    tactile_on = pl.col("tactile") & ~pl.col("feedback") & (pl.col("ann") == "multi")
+    backward = backward.with_columns(
+        pl.when(tactile_on).then(pl.col("rmse_rad") - 1 * DEG).otherwise("rmse_rad")
+    )
+    line = _claim_line(_summary(forward, backward), 3)
+    assert line.split(" — ")[0].endswith(": holds**")
+    text = _summary(forward, backward)
+    detail = [ln for ln in text.splitlines() if ln.startswith("- ") and "tactile on vs" in ln]
+    assert len(detail) == 1 and "floor" not in detail[0] and "light" not in detail[0]
+
+
+def test_verdict_words() -> None:
+    assert verdict(4, 4) == "holds"
+    assert verdict(0, 4) == "does not hold"
+    assert verdict(2, 4) == "partly (2 of 4 cases)"
+    assert verdict(0, 0) == "not tested (no data)"
+    assert [c.number for c in CLAIMS] == [1, 2, 3, 4, 5]
+
+
+def test_summary_missing_meta_and_empty_tables() -> None:
+    forward, backward = make_tables()
+    text = summary_markdown(
+        forward.clear(), backward.clear(), anova_table(forward.clear(), backward.clear()), {}
+    )
+    assert "unknown" in text
+    assert "not tested" in text

@@ -1,0 +1,40 @@
+# The body audit: coverage, posture freedom and standing height per case (issue: the body).
+
+
+rule audit_case:
+    output:
+        row="results/audit/cases/{case}.parquet",
+        postures="results/audit/cases/{case}_postures.parquet",
+    params:
+        cfg=lambda w: sections("body", "cases", "babble", "task", "audit"),
+    log:
+        "logs/audit/{case}.log",
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=10,
+    script:
+        "../scripts/audit_case.py"
+
+
+rule audit:
+    input:
+        rows=expand("results/audit/cases/{case}.parquet", case=list(config["cases"])),
+        postures=expand("results/audit/cases/{case}_postures.parquet", case=list(config["cases"])),
+    output:
+        table="results/audit/body.parquet",
+        figure=report(
+            "results/audit/postures.png",
+            caption="../report/audit.rst",
+            category="Body audit",
+        ),
+    params:
+        cfg=lambda w: sections("task", "audit"),
+    log:
+        "logs/audit/audit.log",
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
+    script:
+        "../scripts/audit.py"

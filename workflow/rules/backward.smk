@@ -1,0 +1,19 @@
+# Backward generalization: the frozen final map of a run attempts every case of its curriculum.
+
+
+rule backward:
+    input:
+        affine=RUN + "/affine.npz",
+    output:
+        errors=RUN + "/backward.parquet",
+        trials=RUN + "/backward_trials.parquet",
+    params:
+        cfg=lambda w: sections("body", "cases", "task", "feedback", "learn", curriculum=w.curriculum),
+    log:
+        "logs/backward/{curriculum}/{task}/{configuration}/seed{seed}.log",
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
+    script:
+        "../scripts/backward.py"

@@ -1,0 +1,45 @@
+# Shared by every rule: config validation, the study grid, paths, per-job config subsets.
+
+from snakemake.utils import min_version, validate
+
+import g2p.config as g2pcfg
+
+min_version("9.0")
+
+
+validate(config, schema=str(g2pcfg.SCHEMA_PATH))
+g2pcfg.validate(config)
+
+SEEDS = config["seeds"]
+CURRICULA = config["study"]["curricula"]
+TASKS = config["study"]["tasks"]
+CONFIGURATIONS = [c.name for c in g2pcfg.configurations(config)]
+CASES = sorted({c for cur in CURRICULA for c in config["curricula"][cur]})
+RUN = "results/runs/{curriculum}/{task}/{configuration}/seed{seed}"
+
+
+wildcard_constraints:
+    curriculum="[A-Za-z0-9_]+",
+    task="cyclical|p2p",
+    configuration="fb[01]-tac[01]-(single|multi|hybrid)",
+    seed=r"\d+",
+    case="air|floor|light|heavy",
+
+
+def sections(*names, curriculum=None):
+    """The config subset a job depends on: its params, so a change reruns only its dependants."""
+    out = {n: config[n] for n in names}
+    if curriculum is not None:
+        out["curricula"] = {curriculum: config["curricula"][curriculum]}
+    return out
+
+
+def run_paths(name):
+    """`name` of every run of the study grid."""
+    return expand(
+        RUN + "/" + name,
+        curriculum=CURRICULA,
+        task=TASKS,
+        configuration=CONFIGURATIONS,
+        seed=SEEDS,
+    )

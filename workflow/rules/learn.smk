@@ -1,0 +1,29 @@
+# Learning: one job per run (curriculum, task, configuration, seed) walks the curriculum's
+# cases in order; each stage writes its own checkpoint and trial dataset under stages/.
+
+
+rule learn:
+    input:
+        scaling="results/scaling/{curriculum}/seed{seed}.parquet",
+        babble=lambda w: expand(
+            "results/babble/{case}/seed{seed}.parquet",
+            case=config["curricula"][w.curriculum],
+            seed=w.seed,
+        ),
+    output:
+        forward=RUN + "/forward.parquet",
+        model=RUN + "/model.pt",
+        affine=RUN + "/affine.npz",
+        stages=directory(RUN + "/stages"),
+    params:
+        cfg=lambda w: sections(
+            "body", "cases", "task", "babble", "ann", "feedback", "learn", curriculum=w.curriculum
+        ),
+    log:
+        "logs/learn/{curriculum}/{task}/{configuration}/seed{seed}.log",
+    threads: 1
+    resources:
+        mem_mb=1500,
+        runtime=10,
+    script:
+        "../scripts/learn.py"

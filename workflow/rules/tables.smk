@@ -1,0 +1,31 @@
+# The aggregated tables users load: forward learning and backward generalization.
+
+
+rule forward_table:
+    input:
+        run_paths("forward.parquet"),
+    output:
+        "results/tables/forward.parquet",
+    log:
+        "logs/tables/forward.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    script:
+        "../scripts/concat_tables.py"
+
+
+rule backward_table:
+    input:
+        run_paths("backward.parquet"),
+    output:
+        "results/tables/backward.parquet",
+    log:
+        "logs/tables/backward.log",
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    script:
+        "../scripts/concat_tables.py"

@@ -1,0 +1,13 @@
+import datetime
+
+from g2p.io import git_commit
+from g2p.jobs import job_log, summary_job
+
+with job_log(snakemake.log[0]):
+    summary_job(snakemake.input.forward, snakemake.input.backward, snakemake.input.anova,
+                snakemake.output[0], {
+                    "date": datetime.date.today().isoformat(),
+                    "command": "snakemake --cores 2",
+                    "config_hash": snakemake.params.config_hash,
+                    "commit": git_commit(),
+                })
