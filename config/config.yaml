@@ -21,13 +21,13 @@ body:
   leg:
     thigh_range: [-1.0, 0.7]        # rad (published)
     shin_range: [-1.2, 0.87]        # rad (published)
-    thigh_damping: 1.5              # N m s/rad (published)
-    shin_damping: 1.0
-    thigh_stiffness: 10.0           # N m/rad; design pass: passive joint spring
-    shin_stiffness: 10.0
+    thigh_damping: 0.2              # N m s/rad; design pass (published 1.5, sized for 12 kN muscles)
+    shin_damping: 0.1               # design pass (published 1.0)
+    thigh_stiffness: 80.0           # N m/rad; design pass: passive joint spring, sized to the muscles
+    shin_stiffness: 80.0
     thigh_springref: -0.1           # rad; design pass: centre of the cyclical task's thigh range
     shin_springref: -0.1            # rad; centre of the shin range
-    armature: 0.1
+    armature: 0.01                  # kg m^2; design pass (published 0.1)
     solimplimit: [0.0, 0.8, 0.03]
     solreflimit: [0.02, 1.0]
     tendon_stiffness: 50.0          # N/m (published default)
@@ -49,9 +49,10 @@ body:
       - [S2, "HIP:0", S4, "KNEE:2", S6]
   muscle:
     force: 120.0                    # N peak active force (paper)
-    gear: 1.0                       # design pass: 120 N at the tendon (published gear=100)
+    gear: 10.0                      # design pass: 1.2 kN at the tendon (published gear=100)
     operating_range: [0.75, 1.05]   # MuJoCo muscle default
     timeconst: [0.01, 0.04]         # s, activation / deactivation
+    vmax: 10.0                      # design pass: shortening velocity limit, L0/s (MuJoCo 1.5)
     lengthrange_grid: 21            # grid points per joint for the tendon-length sweep
 
 cases:
@@ -78,7 +79,7 @@ task:
 # Motor babbling (STUDY.md section 4)
 babble:
   duration_s: 60.0
-  switch_rate_hz: 1.0               # each muscle redrawn with probability rate*dt per step
+  switch_rate_hz: 3.0               # design pass (published 1): redraw probability rate*dt per step
   low: 0.0
   high: 1.0
 
@@ -89,7 +90,7 @@ ann:
   lr: 0.01
   val_fraction: 0.2
   patience: 5
-  batch_size: 256
+  batch_size: 4096                  # not stated by the paper; large batches train fast
   epochs_babble: 25
   epochs_refine: 5
 

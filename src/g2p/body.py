@@ -169,7 +169,7 @@ def build_mjcf(body: dict, case_cfg: dict, lengthranges: np.ndarray | None = Non
             _sub(act, "muscle", name=f"{name}_{k}", tendon=f"T_{name.upper()}_M{k}",
                  gear=mus["gear"], force=mus["force"], ctrllimited="true", ctrlrange="0 1",
                  lengthrange=lengthranges[idx] * mus["gear"], range=mus["operating_range"],
-                 timeconst=mus["timeconst"])
+                 timeconst=mus["timeconst"], vmax=mus["vmax"])
     return ET.tostring(root, encoding="unicode")
 
 

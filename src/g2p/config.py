@@ -47,12 +47,11 @@ class Configuration:
 
     @classmethod
     def parse(cls, name: str) -> Configuration:
-        try:
-            fb, tac, ann = name.split("-")
-            assert fb in ("fb0", "fb1") and tac in ("tac0", "tac1")
-        except (ValueError, AssertionError):
+        parts = name.split("-")
+        if len(parts) != 3 or parts[0] not in ("fb0", "fb1") or parts[1] not in ("tac0", "tac1"):
             raise ConfigError(f"bad configuration name {name!r}; expected fb{{0,1}}-tac{{0,1}}-"
-                              f"{{{','.join(ANNS)}}}, for example fb1-tac1-multi") from None
+                              f"{{{','.join(ANNS)}}}, for example fb1-tac1-multi")
+        fb, tac, ann = parts
         return cls(feedback=fb == "fb1", tactile=tac == "tac1", ann=ann)
 
     def as_dict(self) -> dict:

@@ -97,12 +97,13 @@ properties:
       muscle:
         type: object
         additionalProperties: false
-        required: [force, gear, operating_range, timeconst, lengthrange_grid]
+        required: [force, gear, operating_range, timeconst, vmax, lengthrange_grid]
         properties:
           force: {$ref: "#/$defs/pos"}
           gear: {$ref: "#/$defs/pos"}
           operating_range: {$ref: "#/$defs/range"}
           timeconst: {type: array, items: {$ref: "#/$defs/pos"}, minItems: 2, maxItems: 2}
+          vmax: {$ref: "#/$defs/pos"}
           lengthrange_grid: {type: integer, minimum: 2}
   cases:
     type: object

@@ -1,0 +1,186 @@
+"""Closed-loop controller for the simulation loop: the affine inverse map plus feedback.
+
+The inverse map is affine (``g2p.inverse_map.to_affine``): act = W @ x + b over the input
+vector x = [q, dq, ddq, touch] in layout.INPUT_COLS order. The net is fed the desired
+positions and accelerations, and a velocity that, with position-error feedback on, is
+
+    v[t] = v_des[t] + Kp e[t] + Ki I[t] + Kd (e[t] - e[t-1]) / dt,
+    e[t] = q_des[t] - q_meas[t],   I[t] = I[t-1] + e[t] dt   (rectangle rule, I[-1] = 0),
+
+with e[-1] = 0: at step 0 the derivative term is Kd e[0] / dt and I[0] = e[0] dt. With
+tactile input on, the touch fed to the net at step t is the reading of step t-1 (zeros at
+step 0), since the current step's contacts are not known before its controls are applied.
+
+Because the map is affine, the whole desired-trajectory part is precomputed for the trial
+(ff[t] = W @ [q_des, v_des, ddq_des, 0] + b) and each step adds a fixed matrix times a small
+state vector, which costs a handful of numpy calls into preallocated buffers.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from g2p.layout import INPUT_COLS, N_JOINTS, N_KINEMATIC_INPUTS, N_LEGS, N_MUSCLES
+
+_Q = slice(0, N_JOINTS)
+_DQ = slice(N_JOINTS, 2 * N_JOINTS)
+_TOUCH = slice(N_KINEMATIC_INPUTS, N_KINEMATIC_INPUTS + N_LEGS)
+
+
+def _as_matrix(name: str, a: np.ndarray, shape: tuple[int | None, int]) -> np.ndarray:
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    if a.ndim != len(shape) or any(
+        s is not None and s != n for s, n in zip(shape, a.shape, strict=True)
+    ):
+        raise ValueError(f"{name} must have shape {shape}, got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be finite")
+    return a
+
+
+def _check_inputs(
+    W: np.ndarray,
+    b: np.ndarray,
+    q_des: np.ndarray,
+    dq_des: np.ndarray,
+    ddq_des: np.ndarray,
+    dt: float,
+    gains: tuple[float, float, float],
+) -> tuple[np.ndarray, ...]:
+    W = _as_matrix("W", W, (N_MUSCLES, len(INPUT_COLS)))
+    b = _as_matrix("b", b, (N_MUSCLES,))
+    q_des = _as_matrix("q_des", q_des, (None, N_JOINTS))
+    dq_des = _as_matrix("dq_des", dq_des, (q_des.shape[0], N_JOINTS))
+    ddq_des = _as_matrix("ddq_des", ddq_des, (q_des.shape[0], N_JOINTS))
+    if not (dt > 0 and np.isfinite(dt)):
+        raise ValueError(f"dt must be positive and finite, got {dt!r}")
+    if len(gains) != 3 or not all(np.isfinite(g) for g in gains):
+        raise ValueError(f"gains must be three finite numbers (kp, ki, kd), got {gains!r}")
+    return W, b, q_des, dq_des, ddq_des
+
+
+class AffineController:
+    """Per-trial controller; ``step`` writes the 12 activations for step t into ``out``.
+
+    Internally the state vector is z = [S, e_a, e_b, touch_prev] where S = I / dt is the
+    running sum of errors (dt is folded into the matrix) and the error slots e_a, e_b
+    alternate between "current" and "previous" error on even and odd steps, with one
+    precomputed matrix per parity. So per step, with feedback and tactile on, there is no
+    copying of the error at all: subtract, add, dot, add, copy the touch reading. Feedback
+    off leaves only the touch block (or nothing: act = ff[t]). Activations are not clipped;
+    the simulator clips them to [0, 1].
+    """
+
+    def __init__(
+        self,
+        W: np.ndarray,
+        b: np.ndarray,
+        q_des: np.ndarray,
+        dq_des: np.ndarray,
+        ddq_des: np.ndarray,
+        dt: float,
+        feedback: bool,
+        gains: tuple[float, float, float],
+        tactile: bool,
+    ) -> None:
+        W, b, q_des, dq_des, ddq_des = _check_inputs(W, b, q_des, dq_des, ddq_des, dt, gains)
+        self.dt = float(dt)
+        self.feedback = bool(feedback)
+        self.tactile = bool(tactile)
+        self.gains = tuple(float(g) for g in gains)
+        kp, ki, kd = self.gains
+        self._dq_des = dq_des
+        # Feed-forward for the whole trial in one matmul; touch enters only through z.
+        self.feedforward = np.hstack([q_des, dq_des, ddq_des]) @ W[:, :N_KINEMATIC_INPUTS].T + b
+        # Row views made once, so a step indexes a list instead of creating array views.
+        self._ff_rows = list(self.feedforward)
+        self._q_rows = list(q_des)
+
+        wv, wt = W[:, _DQ], W[:, _TOUCH]
+        n_err = 3 * N_JOINTS if self.feedback else 0
+        self._z = np.zeros(n_err + (N_LEGS if self.tactile else 0))
+        self._touch_prev = self._z[n_err:]
+        if self.feedback:
+            self._sum_e = self._z[:N_JOINTS]
+            self._e_slots = (self._z[N_JOINTS : 2 * N_JOINTS], self._z[2 * N_JOINTS : n_err])
+            w_int, w_now, w_prev = wv * (ki * self.dt), wv * (kp + kd / self.dt), -wv * kd / self.dt
+            blocks = [(w_int, w_now, w_prev), (w_int, w_prev, w_now)]  # current in e_a, e_b
+            tail = [wt] if self.tactile else []
+            self._mats = tuple(np.ascontiguousarray(np.hstack([*bl, *tail])) for bl in blocks)
+        else:
+            self._mats = (np.ascontiguousarray(wt),) * 2
+        self._t = -1
+        self._k = 0  # steps taken
+
+    def step(self, t: int, q: np.ndarray, touch: np.ndarray, out: np.ndarray) -> None:
+        """Write the activations for trajectory step t into ``out`` (float64, C-contiguous, 12).
+
+        ``q`` (8 joint angles, layout order) and ``touch`` (4 readings) may be views of the
+        simulator's live buffers; what is needed later is copied before returning.
+        """
+        k = self._k
+        if self.feedback:
+            e = self._e_slots[k & 1]
+            np.subtract(self._q_rows[t], q, out=e)
+            np.add(self._sum_e, e, out=self._sum_e)
+            np.dot(self._mats[k & 1], self._z, out=out)
+            np.add(out, self._ff_rows[t], out=out)
+        elif self.tactile:
+            np.dot(self._mats[0], self._z, out=out)
+            np.add(out, self._ff_rows[t], out=out)
+        else:
+            np.copyto(out, self._ff_rows[t])
+        if self.tactile:
+            np.copyto(self._touch_prev, touch)
+        self._t = t
+        self._k = k + 1
+
+    def commanded_velocity(self) -> np.ndarray:
+        """The velocity (8,) fed to the net at the last step; computed only when asked."""
+        if self._k == 0:
+            raise RuntimeError("commanded_velocity() needs at least one step()")
+        v = self._dq_des[self._t].copy()
+        if self.feedback:
+            kp, ki, kd = self.gains
+            cur = (self._k - 1) & 1
+            e, e_prev = self._e_slots[cur], self._e_slots[1 - cur]
+            v += kp * e + ki * (self._sum_e * self.dt) + kd * (e - e_prev) / self.dt
+        return v
+
+
+def reference_controls(
+    W: np.ndarray,
+    b: np.ndarray,
+    q_des: np.ndarray,
+    dq_des: np.ndarray,
+    ddq_des: np.ndarray,
+    q_meas: np.ndarray,
+    touch_meas: np.ndarray,
+    dt: float,
+    feedback: bool,
+    gains: tuple[float, float, float],
+    tactile: bool,
+) -> np.ndarray:
+    """The same controls (T, 12) computed step by step in the plainest way, to test against.
+
+    q_meas[t] and touch_meas[t] are the measurements available when computing step t.
+    """
+    W, b, q_des, dq_des, ddq_des = _check_inputs(W, b, q_des, dq_des, ddq_des, dt, gains)
+    kp, ki, kd = gains
+    n_steps = q_des.shape[0]
+    acts = np.empty((n_steps, N_MUSCLES))
+    integral = np.zeros(N_JOINTS)
+    e_prev = np.zeros(N_JOINTS)
+    touch_prev = np.zeros(N_LEGS)
+    for t in range(n_steps):
+        v = dq_des[t]
+        if feedback:
+            e = q_des[t] - q_meas[t]
+            integral = integral + e * dt
+            v = dq_des[t] + kp * e + ki * integral + kd * (e - e_prev) / dt
+            e_prev = e
+        touch_in = touch_prev if tactile else np.zeros(N_LEGS)
+        x = np.concatenate([q_des[t], v, ddq_des[t], touch_in])
+        acts[t] = W @ x + b
+        touch_prev = np.array(touch_meas[t], dtype=np.float64)
+    return acts

@@ -1,0 +1,259 @@
+"""Config validation (schema + cross-references), configuration names, seeded streams, hashes."""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from g2p.config import (
+    ANNS,
+    ConfigError,
+    Configuration,
+    config_hash,
+    configurations,
+    deep_merge,
+    load,
+    rng,
+    validate,
+)
+
+
+def test_default_config_validates(cfg):
+    assert validate(copy.deepcopy(cfg)) == cfg
+    assert cfg["body"]["timestep"] == 0.0025
+    assert set(cfg["cases"]) == {"air", "floor", "light", "heavy"}
+
+
+def _raises(cfg: dict, *needles: str) -> str:
+    with pytest.raises(ConfigError) as err:
+        validate(cfg)
+    msg = str(err.value)
+    for n in needles:
+        assert n in msg, f"{n!r} not in {msg!r}"
+    return msg
+
+
+def test_mistyped_key(fresh_cfg):
+    fresh_cfg["babble"]["durations_s"] = fresh_cfg["babble"].pop("duration_s")
+    _raises(fresh_cfg, "babble", "durations_s", "duration_s")
+
+
+def test_unknown_top_level_key(fresh_cfg):
+    fresh_cfg["bable"] = {}
+    _raises(fresh_cfg, "bable", "babble")
+
+
+def test_missing_key(fresh_cfg):
+    del fresh_cfg["ann"]["lr"]
+    _raises(fresh_cfg, "'ann'", "lr")
+
+
+def test_missing_section(fresh_cfg):
+    del fresh_cfg["audit"]
+    _raises(fresh_cfg, "audit")
+
+
+def test_negative_duration(fresh_cfg):
+    fresh_cfg["babble"]["duration_s"] = -1.0
+    _raises(fresh_cfg, "babble.duration_s")
+
+
+def test_zero_timestep(fresh_cfg):
+    fresh_cfg["body"]["timestep"] = 0
+    _raises(fresh_cfg, "body.timestep")
+
+
+def test_unknown_case_in_curriculum(fresh_cfg):
+    fresh_cfg["curricula"]["E2H"] = ["air", "moon"]
+    msg = _raises(fresh_cfg, "curricula.E2H", "moon")
+    for c in ("air", "floor", "light", "heavy"):
+        assert c in msg
+
+
+def test_curriculum_names_undefined_case(fresh_cfg):
+    del fresh_cfg["cases"]["heavy"]
+    _raises(fresh_cfg, "curricula.E2H", "heavy", "air", "floor", "light")
+
+
+def test_unknown_case_key(fresh_cfg):
+    fresh_cfg["cases"]["moon"] = {"fixed": True, "floor": False, "load_density": None}
+    _raises(fresh_cfg, "cases", "moon")
+
+
+def test_unknown_task(fresh_cfg):
+    fresh_cfg["study"]["tasks"] = ["cyclical", "walk"]
+    _raises(fresh_cfg, "study.tasks", "walk", "cyclical", "p2p")
+
+
+def test_unknown_study_curriculum(fresh_cfg):
+    fresh_cfg["study"]["curricula"] = ["E2H", "X2Y"]
+    _raises(fresh_cfg, "study.curricula", "X2Y", "E2H", "H2E")
+
+
+def test_scaling_case_must_exist(fresh_cfg):
+    del fresh_cfg["cases"]["floor"]
+    fresh_cfg["curricula"] = {"E2H": ["air"], "H2E": ["air"]}
+    _raises(fresh_cfg, "learn.scaling_case", "floor")
+
+
+def test_hybrid_needs_tactile(fresh_cfg):
+    fresh_cfg["study"]["configurations"].append(
+        {"feedback": True, "tactile": False, "ann": "hybrid"})
+    i = len(fresh_cfg["study"]["configurations"]) - 1
+    _raises(fresh_cfg, f"study.configurations.{i}", "hybrid", "tactile")
+
+
+def test_unknown_ann(fresh_cfg):
+    fresh_cfg["study"]["configurations"][0]["ann"] = "deep"
+    _raises(fresh_cfg, "study.configurations.0.ann", "deep", "single", "multi", "hybrid")
+
+
+@pytest.mark.parametrize("path, value", [
+    (("ann", "hidden_single"), "24"),
+    (("ann", "hidden_single"), 2.5),
+    (("body", "timestep"), True),
+    (("cases", "air", "fixed"), "yes"),
+    (("babble", "high"), 1.5),
+    (("task", "p2p", "n_targets"), 0),
+    (("learn", "error_window"), 0),
+])
+def test_wrong_type_or_value(fresh_cfg, path, value):
+    d = fresh_cfg
+    for k in path[:-1]:
+        d = d[k]
+    d[path[-1]] = value
+    _raises(fresh_cfg, ".".join(path))
+
+
+@pytest.mark.parametrize("key", ["body.leg.thigh_range", "task.cyclical.shin_range",
+                                 "task.p2p.thigh_range"])
+def test_empty_range(fresh_cfg, key):
+    d = fresh_cfg
+    *head, last = key.split(".")
+    for k in head:
+        d = d[k]
+    d[last] = [0.5, -0.5]
+    _raises(fresh_cfg, key)
+
+
+def test_babble_low_above_high(fresh_cfg):
+    fresh_cfg["babble"]["low"] = 0.8
+    fresh_cfg["babble"]["high"] = 0.2
+    _raises(fresh_cfg, "babble")
+
+
+def test_duplicate_seeds(fresh_cfg):
+    fresh_cfg["seeds"] = [0, 1, 0]
+    _raises(fresh_cfg, "seeds")
+
+
+def test_load_merges_overrides(tmp_path, cfg, config_path):
+    extra = tmp_path / "extra.yaml"
+    extra.write_text(yaml.safe_dump({"babble": {"duration_s": 5.0}, "seeds": [7]}))
+    merged = load(config_path, extra)
+    assert merged["babble"]["duration_s"] == 5.0
+    assert merged["babble"]["switch_rate_hz"] == cfg["babble"]["switch_rate_hz"]  # kept
+    assert merged["seeds"] == [7]
+    assert cfg["babble"]["duration_s"] == 60.0  # the base is untouched
+
+
+def test_load_validates_overrides(tmp_path, config_path):
+    extra = tmp_path / "bad.yaml"
+    extra.write_text(yaml.safe_dump({"babble": {"duration_s": -5.0}}))
+    with pytest.raises(ConfigError, match="babble.duration_s"):
+        load(config_path, extra)
+
+
+def test_load_missing_file(tmp_path):
+    with pytest.raises(ConfigError, match="does not exist"):
+        load(tmp_path / "nope.yaml")
+
+
+def test_deep_merge_does_not_mutate():
+    base = {"a": {"b": 1, "c": 2}, "d": 3}
+    out = deep_merge(base, {"a": {"b": 5}})
+    assert out == {"a": {"b": 5, "c": 2}, "d": 3}
+    assert base == {"a": {"b": 1, "c": 2}, "d": 3}
+
+
+# ----------------------------------------------------------------------------- Configuration
+
+
+def test_configuration_names_round_trip():
+    for fb in (False, True):
+        for tac in (False, True):
+            for ann in ANNS:
+                if ann == "hybrid" and not tac:
+                    continue
+                c = Configuration(fb, tac, ann)
+                assert Configuration.parse(c.name) == c
+    c = Configuration.parse("fb1-tac1-multi")
+    assert c == Configuration(feedback=True, tactile=True, ann="multi")
+    assert c.name == "fb1-tac1-multi"
+    assert Configuration.parse("fb0-tac0-single").as_dict() == {
+        "feedback": False, "tactile": False, "ann": "single"}
+
+
+@pytest.mark.parametrize("name", ["fb2-tac1-multi", "fb1-tac1", "fb1-tac1-multi-x", "",
+                                  "fb1_tac1_multi", "fb1-tac1-deep", "fb1-tac0-hybrid",
+                                  "tac1-fb1-multi"])
+def test_bad_configuration_names(name):
+    with pytest.raises(ConfigError):
+        Configuration.parse(name)
+
+
+def test_configuration_errors():
+    with pytest.raises(ConfigError, match="single"):
+        Configuration(True, True, "deep")
+    with pytest.raises(ConfigError, match="tactile"):
+        Configuration(True, False, "hybrid")
+
+
+def test_configurations_from_config(cfg):
+    confs = configurations(cfg)
+    assert len(confs) == len(cfg["study"]["configurations"])
+    names = [c.name for c in confs]
+    assert len(set(names)) == len(names)
+    assert "fb1-tac1-multi" in names and "fb0-tac0-single" in names
+
+
+# ----------------------------------------------------------------------------- rng, hash
+
+
+def test_rng_reproducible():
+    a = rng(3, "babble", "air").random(10)
+    np.testing.assert_array_equal(a, rng(3, "babble", "air").random(10))
+
+
+def test_rng_independent_by_name_and_seed():
+    base = rng(3, "babble", "air").random(10)
+    for other in (rng(3, "babble", "floor"), rng(4, "babble", "air"), rng(3, "babble"),
+                  rng(3, "air", "babble"), rng(3, "babbleair"), rng(3)):
+        assert not np.allclose(base, other.random(10))
+
+
+def test_rng_streams_do_not_shift_each_other():
+    a1 = rng(0, "p2p", "air").random(5)
+    _ = rng(0, "nets", "air").random(1000)  # using another stream changes nothing
+    np.testing.assert_array_equal(a1, rng(0, "p2p", "air").random(5))
+    # int and str parts name the same stream
+    np.testing.assert_array_equal(rng(0, "rep", 2).random(3), rng(0, "rep", "2").random(3))
+
+
+def test_config_hash_stable_and_sensitive(cfg):
+    h = config_hash(cfg["body"])
+    assert len(h) == 16 and int(h, 16) >= 0
+    assert h == config_hash(copy.deepcopy(cfg["body"]))
+    blob = json.dumps(cfg["body"], sort_keys=True, separators=(",", ":"), default=str)
+    assert h == hashlib.sha256(blob.encode()).hexdigest()[:16]
+    assert config_hash({"a": 1, "b": 2}) == config_hash({"b": 2, "a": 1})  # key order
+    changed = copy.deepcopy(cfg["body"])
+    changed["muscle"]["gear"] = 2.0
+    assert config_hash(changed) != h
+    assert config_hash({"a": 1}) != config_hash({"a": 1.5})
+    assert config_hash([1, 2]) != config_hash([2, 1])

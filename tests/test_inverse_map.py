@@ -1,0 +1,307 @@
+"""Tests of the batched linear inverse map: learning, structure, warm starts, checkpoints."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from g2p import inverse_map as im
+from g2p.inverse_map import (
+    InverseMap,
+    NetSpec,
+    TrainParams,
+    input_scale,
+    load_checkpoint,
+    predict,
+    save_checkpoint,
+    to_affine,
+    train,
+)
+from g2p.layout import (
+    INPUT_COLS,
+    N_LEGS,
+    N_MUSCLES,
+    leg_kinematic_inputs,
+    leg_muscles,
+    leg_touch_input,
+)
+
+N_IN = len(INPUT_COLS)
+ARCHS = [("single", False), ("single", True), ("multi", False), ("multi", True), ("hybrid", True)]
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    """Bitwise reproducibility needs one torch thread; restore the caller's setting after."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
+def spec(ann: str, tactile: bool) -> NetSpec:
+    return NetSpec(ann=ann, tactile=tactile, hidden_single=24, hidden_multi=6)
+
+
+def params(**kw) -> TrainParams:
+    base = dict(lr=1e-2, val_fraction=0.2, patience=5, batch_size=128)
+    return TrainParams(**{**base, **kw})
+
+
+def random_inputs(n: int, seed: int) -> np.ndarray:
+    """Inputs with very different spreads and offsets per column, like real kinematics.
+
+    The column distribution is fixed; ``seed`` only draws the samples.
+    """
+    columns = np.random.default_rng(100)
+    spread, offset = np.exp(columns.uniform(-3, 3, N_IN)), columns.normal(size=N_IN)
+    return np.random.default_rng(seed).normal(size=(n, N_IN)) * spread + offset
+
+
+def visible_mask(s: NetSpec) -> np.ndarray:
+    """(12, 28) True where the architecture lets an output depend on an input."""
+    mask = np.zeros((N_MUSCLES, N_IN), dtype=bool)
+    ins, outs, _ = im.group_indices(s)
+    for i, o in zip(ins, outs, strict=True):
+        mask[np.ix_(o, i)] = True
+    return mask
+
+
+def linear_plant(s: NetSpec, X: np.ndarray, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Y = A x + c with A restricted to what the architecture can see; returns (Y, [A | c])."""
+    rng = np.random.default_rng(seed)
+    spread = input_scale(random_inputs(10_000, seed=99))  # fixed, independent of X
+    A = rng.normal(size=(N_MUSCLES, N_IN)) * visible_mask(s) / spread * 0.3
+    c = rng.normal(size=N_MUSCLES)
+    return X @ A.T + c, np.column_stack([A, c])
+
+
+def test_group_indices_follow_layout():
+    ins, outs, hidden = im.group_indices(spec("multi", True))
+    assert hidden == 6
+    assert ins[2] == [*leg_kinematic_inputs(2), leg_touch_input(2)]
+    assert outs[2] == leg_muscles(2)
+    ins, _, _ = im.group_indices(spec("hybrid", True))
+    assert ins[1] == [*leg_kinematic_inputs(1), *(leg_touch_input(j) for j in range(N_LEGS))]
+    ins, outs, hidden = im.group_indices(spec("single", False))
+    assert (ins, outs, hidden) == ([list(range(24))], [list(range(12))], 24)
+
+
+@pytest.mark.parametrize("ann,tactile", ARCHS)
+def test_recovers_linear_plant(ann, tactile):
+    s = spec(ann, tactile)
+    X = random_inputs(3000, seed=1)
+    Y, Ac = linear_plant(s, X, seed=2)
+    model = InverseMap(s, input_scale(X), seed=3)
+    res = train(model, X, Y, epochs=200, params=params(patience=10), seed=4)
+    X_test = random_inputs(500, seed=5)
+    err = predict(model, X_test) - linear_plant(s, X_test, seed=2)[0]
+    assert res.best_val_loss < 1e-4 * res.initial_val_loss
+    assert np.sqrt(np.mean(err**2)) < 1e-2 * np.std(Y)
+    # The folded affine map is the plant itself (compared in units of each input's spread).
+    W, b = to_affine(model)
+    spread = input_scale(X)
+    np.testing.assert_allclose(W * spread, Ac[:, :-1] * spread, atol=0.05)
+    np.testing.assert_allclose(X.mean(0) @ W.T + b, X.mean(0) @ Ac[:, :-1].T + Ac[:, -1],
+                               atol=0.02)
+
+
+def test_multi_is_block_structured():
+    s = spec("multi", True)
+    X = random_inputs(200, seed=1)
+    model = InverseMap(s, input_scale(X), seed=0)
+    train(model, X, linear_plant(s, X, seed=2)[0], epochs=2, params=params(), seed=0)
+    X2 = X.copy()
+    X2[:, [*leg_kinematic_inputs(0), leg_touch_input(0)]] += 5.0
+    before, after = predict(model, X), predict(model, X2)
+    others = [m for leg in range(1, N_LEGS) for m in leg_muscles(leg)]
+    np.testing.assert_array_equal(before[:, others], after[:, others])
+    assert np.all(before[:, leg_muscles(0)] != after[:, leg_muscles(0)])
+    W, _ = to_affine(model)
+    assert np.all(W[~visible_mask(s)] == 0)
+
+
+def test_hybrid_sees_all_feet_but_only_its_leg():
+    s = spec("hybrid", True)
+    X = random_inputs(50, seed=1)
+    model = InverseMap(s, input_scale(X), seed=0)
+    X2 = X.copy()
+    X2[:, leg_touch_input(3)] += 1.0  # another foot's touch changes every leg's outputs
+    assert np.all(predict(model, X) != predict(model, X2))
+    X3 = X.copy()
+    X3[:, leg_kinematic_inputs(3)] += 1.0  # leg 3's kinematics change only leg 3
+    diff = predict(model, X) != predict(model, X3)
+    assert diff[:, leg_muscles(3)].all() and not diff[:, leg_muscles(0)].any()
+
+
+def test_hybrid_without_tactile_raises():
+    with pytest.raises(ValueError, match=r"ann 'hybrid' needs tactile input \(tactile=True\)"):
+        spec("hybrid", False)
+
+
+def test_unknown_ann_raises():
+    with pytest.raises(ValueError, match="'dual'.*single.*multi.*hybrid"):
+        spec("dual", True)
+
+
+def test_bad_train_params_raise():
+    with pytest.raises(ValueError, match="val_fraction"):
+        params(val_fraction=0.0)
+    model = InverseMap(spec("single", False), np.ones(N_IN), seed=0)
+    with pytest.raises(ValueError, match="too few"):
+        train(model, np.zeros((1, N_IN)), np.zeros((1, N_MUSCLES)), 1, params(), seed=0)
+    with pytest.raises(ValueError, match="shape"):
+        train(model, np.zeros((10, 24)), np.zeros((10, N_MUSCLES)), 1, params(), seed=0)
+
+
+def test_input_scale_replaces_degenerate_spreads():
+    X = random_inputs(100, seed=0)
+    X[:, 3] = 2.0  # constant
+    X[0, 5] = np.inf
+    s = input_scale(X)
+    assert s.shape == (N_IN,)
+    assert s[3] == 1.0 and s[5] == 1.0
+    np.testing.assert_allclose(s[0], np.std(X[:, 0]))
+
+
+def test_manual_gradient_matches_autograd():
+    """The closed-form backward pass equals autograd through the two linear layers."""
+    for ann, tactile in ARCHS:
+        s = spec(ann, tactile)
+        X = random_inputs(64, seed=1)
+        Y = np.random.default_rng(2).normal(size=(64, N_MUSCLES))
+        model = InverseMap(s, input_scale(X), seed=3)
+        xb = model.group_view(model.scaled_rows(X))
+        yb = model.group_view(model.grouped_targets(Y))
+        sse = im._sse_and_grads(model, xb, yb)
+        params_ = [model.w1, model.b1, model.w2, model.b2]
+        loss = torch.mean((model.forward_grouped(xb) - yb) ** 2)
+        auto = torch.autograd.grad(loss, params_)
+        torch.testing.assert_close(float(sse) / yb.numel(), loss.item(), rtol=1e-5, atol=0)
+        for p, g in zip(params_, auto, strict=True):
+            torch.testing.assert_close(p.grad, g, rtol=1e-4, atol=1e-7)
+        # The gradients live in the flat buffer that the Adam step reads.
+        torch.testing.assert_close(model.flat_grad, torch.cat([g.reshape(-1) for g in auto]),
+                                   rtol=1e-4, atol=1e-7)
+
+
+def test_warm_start_continues_training(tmp_path):
+    s = spec("multi", True)
+    X = random_inputs(2000, seed=1)
+    Y, _ = linear_plant(s, X, seed=2)
+    p = params(lr=3e-3)
+    model = InverseMap(s, input_scale(X), seed=3)
+    first = train(model, X, Y, epochs=8, params=p, seed=4)
+    after_first = model.flat.clone()
+    save_checkpoint(model, tmp_path / "m.pt", {"case": 0})
+
+    second = train(model, X, Y, epochs=3, params=p, seed=4)
+    # Same data and seed: same validation split, so training starts exactly where it ended.
+    assert second.initial_val_loss == first.best_val_loss
+    assert second.train_loss[0] < 2 * first.train_loss[first.best_epoch - 1]
+    fresh = train(InverseMap(s, input_scale(X), seed=3), X, Y, epochs=1, params=p, seed=4)
+    assert second.train_loss[0] < 0.5 * fresh.train_loss[0]
+    assert model.adam.step > first.epochs_run  # the Adam state carried over too
+
+    # A model loaded from the checkpoint holds the first call's weights and continues
+    # bitwise like the in-memory model (weights and Adam state were both restored).
+    loaded, _ = load_checkpoint(tmp_path / "m.pt")
+    assert torch.equal(loaded.flat, after_first)
+    train(loaded, X, Y, epochs=3, params=p, seed=4)
+    assert torch.equal(loaded.flat, model.flat)
+
+
+def test_best_weights_restored():
+    s = spec("single", True)
+    X = random_inputs(500, seed=1)
+    Y, _ = linear_plant(s, X, seed=2)
+    model = InverseMap(s, input_scale(X), seed=3)
+    res = train(model, X, Y, epochs=40, params=params(lr=0.5, patience=3), seed=4)  # noisy lr
+    assert res.best_val_loss == min([res.initial_val_loss, *res.val_loss])
+    assert len(res.val_loss) == len(res.train_loss) == res.epochs_run
+    # The restored weights reproduce the best validation loss.
+    again = train(model, X, Y, epochs=0, params=params(), seed=4)
+    assert again.initial_val_loss == res.best_val_loss
+
+
+def test_same_seed_same_weights_different_seed_different():
+    s = spec("hybrid", True)
+    X = random_inputs(1500, seed=1)
+    Y, _ = linear_plant(s, X, seed=2)
+
+    def run(init_seed: int, train_seed: int) -> torch.Tensor:
+        model = InverseMap(s, input_scale(X), seed=init_seed)
+        train(model, X, Y, epochs=3, params=params(), seed=train_seed)
+        return model.flat.clone()
+
+    a = run(0, 0)
+    assert torch.equal(a, run(0, 0))
+    assert not torch.equal(a, run(0, 1))
+    assert not torch.equal(a, run(1, 0))
+
+
+@pytest.mark.parametrize("ann,tactile", ARCHS)
+def test_to_affine_matches_predict(ann, tactile):
+    s = spec(ann, tactile)
+    X = random_inputs(400, seed=1)
+    model = InverseMap(s, input_scale(X), seed=2)
+    train(model, X, linear_plant(s, X, seed=3)[0], epochs=2, params=params(), seed=0)
+    W, b = to_affine(model)
+    assert W.shape == (N_MUSCLES, N_IN) and b.shape == (N_MUSCLES,)
+    np.testing.assert_allclose(X @ W.T + b, predict(model, X), rtol=1e-5, atol=1e-5)
+    assert np.all(W[~visible_mask(s)] == 0)
+    if not tactile:
+        assert np.all(W[:, [leg_touch_input(j) for j in range(N_LEGS)]] == 0)
+
+
+def test_checkpoint_round_trip(tmp_path):
+    s = spec("multi", True)
+    X = random_inputs(300, seed=1)
+    model = InverseMap(s, input_scale(X), seed=2)
+    train(model, X, linear_plant(s, X, seed=3)[0], epochs=2, params=params(), seed=0)
+    meta = {"config": "multi_tactile", "seed": 7, "case": 3, "gains": (1.0, 0.0, 0.1)}
+    path = tmp_path / "sub" / "model.pt"
+    save_checkpoint(model, path, meta)
+    assert [p.name for p in path.parent.iterdir()] == ["model.pt"]  # no temp file left
+    loaded, got = load_checkpoint(path, expect={"config": "multi_tactile", "seed": 7})
+    assert got == {**meta, "gains": [1.0, 0.0, 0.1]}  # JSON semantics
+    assert loaded.spec == s
+    np.testing.assert_array_equal(predict(loaded, X), predict(model, X))
+    assert loaded.adam.step == model.adam.step
+    assert torch.equal(loaded.adam.exp_avg_sq, model.adam.exp_avg_sq)
+    # Overwriting is atomic and replaces the content.
+    train(model, X, linear_plant(s, X, seed=3)[0], epochs=1, params=params(), seed=1)
+    save_checkpoint(model, path, meta)
+    np.testing.assert_array_equal(predict(load_checkpoint(path)[0], X), predict(model, X))
+
+
+def test_corrupted_checkpoint_raises(tmp_path):
+    model = InverseMap(spec("single", True), np.ones(N_IN), seed=0)
+    good = tmp_path / "good.pt"
+    save_checkpoint(model, good, {"case": 1})
+    data = good.read_bytes()
+    truncated = tmp_path / "truncated.pt"
+    truncated.write_bytes(data[: len(data) // 2])
+    garbage = tmp_path / "garbage.pt"
+    garbage.write_bytes(b"not a checkpoint at all")
+    foreign = tmp_path / "foreign.pt"
+    torch.save({"weights": torch.zeros(3)}, foreign)
+    for bad in (truncated, garbage, foreign):
+        with pytest.raises(ValueError, match=bad.name):
+            load_checkpoint(bad)
+    with pytest.raises(FileNotFoundError):
+        load_checkpoint(tmp_path / "missing.pt")
+
+
+def test_mismatched_metadata_raises(tmp_path):
+    path = tmp_path / "m.pt"
+    save_checkpoint(InverseMap(spec("single", False), np.ones(N_IN), seed=0), path,
+                    {"config": "single", "case": 2})
+    with pytest.raises(ValueError, match=r"m\.pt.*'config'.*'single'.*expected 'multi'"):
+        load_checkpoint(path, expect={"config": "multi"})
+    with pytest.raises(ValueError, match=r"m\.pt.*'seed'"):
+        load_checkpoint(path, expect={"seed": 1})
+    with pytest.raises(ValueError, match="JSON"):
+        save_checkpoint(InverseMap(spec("single", False), np.ones(N_IN), seed=0), path,
+                        {"bad": object()})

@@ -1,0 +1,221 @@
+"""Trials: touch physics, recording layout, closed vs open loop, divergence detection."""
+
+from __future__ import annotations
+
+import copy
+import re
+
+import mujoco
+import numpy as np
+import pytest
+
+from g2p.babble import babble_activations, n_steps
+from g2p.body import build
+from g2p.layout import N_JOINTS, N_LEGS, N_MUSCLES, TRIAL_COLS
+from g2p.sim import SimulationError, Trial, hold_postures, run_closed_loop, run_open_loop
+
+
+def _babble(body, seconds: float, seed: int = 0, rate: float = 1.0) -> np.ndarray:
+    return babble_activations(n_steps(seconds, body.dt), N_MUSCLES, body.dt, rate,
+                              np.random.default_rng(seed))
+
+
+@pytest.fixture(scope="module")
+def floor_babble(bodies):
+    b = bodies["floor"]
+    act = _babble(b, 2.0, seed=3, rate=2.0)
+    return act, run_open_loop(b, act)
+
+
+def test_air_feet_never_touch(bodies):
+    b = bodies["air"]
+    trial = run_open_loop(b, _babble(b, 10.0, rate=2.0))
+    assert (trial.touch == 0).all()
+    assert (trial.torso_z == 0).all()  # root fixed
+    assert np.ptp(trial.q, axis=0).min() > 0.05  # the legs did move
+
+
+def test_floor_supports_weight(bodies, cfg):
+    """Constant activation 0.5 for 4 s: the feet carry the body's weight (within 10 %)."""
+    b = bodies["floor"]
+    n = n_steps(4.0, b.dt)
+    trial = run_open_loop(b, np.full((n, N_MUSCLES), 0.5))
+    last = trial.touch[-n_steps(1.0, b.dt):].sum(axis=1)
+    weight = b.mass_kg * cfg["body"]["gravity"]
+    assert abs(last.mean() - weight) < 0.1 * weight
+    assert (trial.touch >= 0).all()
+    assert trial.touch[0].sum() == 0  # starts just above the floor
+    # the torso has come down from its start and rests above the ground
+    assert 0 < trial.torso_z[-1] < b.start_height
+
+
+def test_floor_babbling_touches(floor_babble):
+    _, trial = floor_babble
+    assert (trial.touch.max(axis=0) > 0).all()  # every foot touched at some point
+
+
+def test_trial_layout(floor_babble, bodies):
+    act, trial = floor_babble
+    n = len(act)
+    assert isinstance(trial, Trial) and len(trial) == n
+    cols = trial.columns()
+    assert tuple(cols) == TRIAL_COLS
+    assert all(v.shape == (n,) for v in cols.values())
+    assert trial.matrix().shape == (n, len(TRIAL_COLS))
+    assert trial.matrix().dtype == np.float64
+    assert trial.q.shape == trial.dq.shape == trial.ddq.shape == (n, N_JOINTS)
+    assert trial.touch.shape == (n, N_LEGS) and trial.act.shape == (n, N_MUSCLES)
+    assert trial.torso_z.shape == (n,)
+    np.testing.assert_allclose(trial.time, np.arange(n) * bodies["floor"].dt)
+    np.testing.assert_array_equal(trial.act, act)
+    np.testing.assert_array_equal(cols["q_rb_thigh"], trial.q[:, 0])
+    np.testing.assert_array_equal(cols["dq_lf_shin"], trial.dq[:, 7])
+    np.testing.assert_array_equal(cols["touch_lb"], trial.touch[:, 2])
+    np.testing.assert_array_equal(cols["act_rf_0"], trial.act[:, 3])
+    assert np.isfinite(trial.matrix()).all()
+
+
+def test_first_row_is_initial_state(floor_babble, bodies):
+    _, trial = floor_babble
+    b = bodies["floor"]
+    d = mujoco.MjData(b.model)
+    np.testing.assert_array_equal(trial.q[0], d.qpos[b.qpos_start:b.qpos_start + N_JOINTS])
+    np.testing.assert_array_equal(trial.dq[0], 0.0)
+    assert trial.torso_z[0] == pytest.approx(b.start_height)
+
+
+def test_ddq_is_forward_difference(floor_babble, bodies):
+    _, trial = floor_babble
+    dt = bodies["floor"].dt
+    np.testing.assert_allclose(trial.ddq[:-1], np.diff(trial.dq, axis=0) / dt, rtol=1e-9,
+                               atol=1e-9)
+    assert np.abs(trial.ddq).max() > 0
+
+
+def test_open_loop_matches_manual_stepping(bodies):
+    """The rollout equals stepping a fresh MjData by hand (state before each step)."""
+    b = bodies["light"]
+    act = _babble(b, 0.5, seed=5, rate=4.0)
+    trial = run_open_loop(b, act)
+    m = b.model
+    d = mujoco.MjData(m)
+    qs = b.qpos_start
+    for t, row in enumerate(act):
+        np.testing.assert_allclose(trial.q[t], d.qpos[qs:qs + N_JOINTS], atol=1e-12)
+        np.testing.assert_allclose(trial.dq[t], d.qvel[qs:qs + N_JOINTS], atol=1e-12)
+        d.ctrl[:] = row
+        mujoco.mj_step(m, d)
+        np.testing.assert_allclose(trial.touch[t], d.sensordata[:N_LEGS], atol=1e-9)
+
+
+def test_open_loop_rejects_bad_shape(bodies):
+    with pytest.raises(ValueError, match="12"):
+        run_open_loop(bodies["air"], np.zeros((10, 11)))
+    with pytest.raises(ValueError):
+        run_open_loop(bodies["air"], np.zeros(12))
+
+
+@pytest.mark.parametrize("case", ["air", "heavy"])
+def test_closed_loop_equals_open_loop(bodies, case):
+    b = bodies[case]
+    act = _babble(b, 1.5, seed=7, rate=3.0)
+
+    def controller(t, q, touch_prev, ctrl_out):
+        ctrl_out[:] = act[t]
+
+    closed = run_closed_loop(b, controller, len(act))
+    opened = run_open_loop(b, act)
+    for name in ("time", "q", "dq", "ddq", "touch", "act", "torso_z"):
+        np.testing.assert_allclose(getattr(closed, name), getattr(opened, name), atol=1e-9,
+                                   rtol=0, err_msg=name)
+
+
+def test_closed_loop_controller_sees_previous_touch(bodies):
+    b = bodies["floor"]
+    n = n_steps(1.0, b.dt)
+    seen_touch, seen_q, seen_t = [], [], []
+
+    def controller(t, q, touch_prev, ctrl_out):
+        seen_t.append(t)
+        seen_q.append(np.array(q))
+        seen_touch.append(np.array(touch_prev))
+        ctrl_out[:] = 0.5
+
+    trial = run_closed_loop(b, controller, n)
+    seen_touch = np.array(seen_touch)
+    assert seen_t == list(range(n))
+    np.testing.assert_array_equal(seen_touch[0], 0.0)
+    np.testing.assert_array_equal(seen_touch[1:], trial.touch[:-1])
+    np.testing.assert_array_equal(np.array(seen_q), trial.q)  # the current state's angles
+    assert trial.touch.sum() > 0  # so the check above is not trivially on zeros
+
+
+def test_closed_loop_records_clipped_activations(bodies):
+    b = bodies["air"]
+
+    def controller(t, q, touch_prev, ctrl_out):
+        ctrl_out[:] = 2.0 if t % 2 else -1.0
+
+    trial = run_closed_loop(b, controller, 20)
+    np.testing.assert_array_equal(trial.act[0::2], 0.0)
+    np.testing.assert_array_equal(trial.act[1::2], 1.0)
+
+
+def test_hold_postures_matches_open_loop(bodies):
+    b = bodies["floor"]
+    acts = np.random.default_rng(2).uniform(0, 1, size=(3, N_MUSCLES))
+    k = n_steps(0.5, b.dt)
+    q, z = hold_postures(b, acts, k)
+    assert q.shape == (3, N_JOINTS) and z.shape == (3,)
+    for i in range(3):
+        # the state after k steps = the state before step k of a (k + 1)-step trial
+        trial = run_open_loop(b, np.tile(acts[i], (k + 1, 1)))
+        np.testing.assert_allclose(q[i], trial.q[-1], atol=1e-9)
+        assert z[i] == pytest.approx(trial.torso_z[-1], abs=1e-9)
+
+
+def _diverging_body(cfg: dict, **muscle) -> object:
+    c = copy.deepcopy(cfg)
+    c["body"]["muscle"].update(muscle)
+    return build(c["body"], c["cases"], "floor")
+
+
+def _assert_divergence_message(err: SimulationError, n: int) -> None:
+    msg = str(err)
+    assert "'floor'" in msg
+    found = re.search(r"step (\d+)", msg)
+    assert found, msg
+    assert 0 <= int(found.group(1)) < n
+
+
+def test_divergence_raises_open_loop(cfg):
+    b = _diverging_body(cfg, gear=1e6, force=1e8)
+    n = 200
+    with pytest.raises(SimulationError) as err:
+        run_open_loop(b, np.ones((n, N_MUSCLES)))
+    _assert_divergence_message(err.value, n)
+
+
+def test_divergence_raises_closed_loop(cfg):
+    b = _diverging_body(cfg, gear=1e6, force=1e8)
+
+    def controller(t, q, touch_prev, ctrl_out):
+        ctrl_out[:] = 1.0
+
+    with pytest.raises(SimulationError) as err:
+        run_closed_loop(b, controller, 200)
+    _assert_divergence_message(err.value, 200)
+
+
+def test_divergence_large_timestep(cfg):
+    c = copy.deepcopy(cfg)
+    c["body"]["timestep"] = 0.5
+    b = build(c["body"], c["cases"], "floor")
+    with pytest.raises(SimulationError, match=r"case 'floor'.*step \d+"):
+        run_open_loop(b, np.full((50, N_MUSCLES), 0.5))
+
+
+def test_divergence_in_hold_postures(cfg):
+    b = _diverging_body(cfg, gear=1e6, force=1e8)
+    with pytest.raises(SimulationError, match="step"):
+        hold_postures(b, np.ones((2, N_MUSCLES)), 100)
