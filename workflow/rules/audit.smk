@@ -10,6 +10,8 @@ rule audit_case:
     log:
         "logs/audit/{case}.log",
     threads: 1
+    conda:
+        "../envs/g2p.yaml"
     resources:
         mem_mb=500,
         runtime=10,
@@ -33,6 +35,8 @@ rule audit:
     log:
         "logs/audit/audit.log",
     threads: 1
+    conda:
+        "../envs/g2p.yaml"
     resources:
         mem_mb=500,
         runtime=5,

@@ -10,6 +10,8 @@ rule babble:
     log:
         "logs/babble/{case}/seed{seed}.log",
     threads: 1
+    conda:
+        "../envs/g2p.yaml"
     resources:
         mem_mb=500,
         runtime=5,
@@ -25,6 +27,8 @@ rule scaling_babble:
     log:
         "logs/scaling/{curriculum}/seed{seed}.log",
     threads: 1
+    conda:
+        "../envs/g2p.yaml"
     resources:
         mem_mb=500,
         runtime=5,

@@ -3,15 +3,17 @@
 
 rule backward:
     input:
-        affine=RUN + "/affine.npz",
+        affine=f"{RUN}/affine.npz",
     output:
-        errors=RUN + "/backward.parquet",
-        trials=RUN + "/backward_trials.parquet",
+        errors=f"{RUN}/backward.parquet",
+        trials=f"{RUN}/backward_trials.parquet",
     params:
         cfg=lambda w: sections("body", "cases", "task", "feedback", "learn", curriculum=w.curriculum),
     log:
         "logs/backward/{curriculum}/{task}/{configuration}/seed{seed}.log",
     threads: 1
+    conda:
+        "../envs/g2p.yaml"
     resources:
         mem_mb=500,
         runtime=5,

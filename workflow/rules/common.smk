@@ -1,5 +1,7 @@
 # Shared by every rule: config validation, the study grid, paths, per-job config subsets.
 
+import os
+
 from snakemake.utils import min_version, validate
 
 import g2p.config as g2pcfg
@@ -15,7 +17,7 @@ CURRICULA = config["study"]["curricula"]
 TASKS = config["study"]["tasks"]
 CONFIGURATIONS = [c.name for c in g2pcfg.configurations(config)]
 CASES = sorted({c for cur in CURRICULA for c in config["curricula"][cur]})
-RUN = "results/runs/{curriculum}/{task}/{configuration}/seed{seed}"
+RUN = os.path.join("results", "runs", "{curriculum}", "{task}", "{configuration}", "seed{seed}")
 
 
 wildcard_constraints:
@@ -37,7 +39,7 @@ def sections(*names, curriculum=None):
 def run_paths(name):
     """`name` of every run of the study grid."""
     return expand(
-        RUN + "/" + name,
+        os.path.join(RUN, name),
         curriculum=CURRICULA,
         task=TASKS,
         configuration=CONFIGURATIONS,

@@ -11,10 +11,10 @@ rule learn:
             seed=w.seed,
         ),
     output:
-        forward=RUN + "/forward.parquet",
-        model=RUN + "/model.pt",
-        affine=RUN + "/affine.npz",
-        stages=directory(RUN + "/stages"),
+        forward=f"{RUN}/forward.parquet",
+        model=f"{RUN}/model.pt",
+        affine=f"{RUN}/affine.npz",
+        stages=directory(f"{RUN}/stages"),
     params:
         cfg=lambda w: sections(
             "body", "cases", "task", "babble", "ann", "feedback", "learn", curriculum=w.curriculum
@@ -22,6 +22,8 @@ rule learn:
     log:
         "logs/learn/{curriculum}/{task}/{configuration}/seed{seed}.log",
     threads: 1
+    conda:
+        "../envs/g2p.yaml"
     resources:
         mem_mb=1500,
         runtime=10,

@@ -10,6 +10,8 @@ rule anova:
     log:
         "logs/report/anova.log",
     threads: 1
+    conda:
+        "../envs/g2p.yaml"
     resources:
         mem_mb=1000,
         runtime=5,
@@ -32,6 +34,8 @@ rule figures:
     log:
         "logs/report/figures.log",
     threads: 1
+    conda:
+        "../envs/g2p.yaml"
     resources:
         mem_mb=1500,
         runtime=10,
@@ -51,6 +55,8 @@ rule summary:
     log:
         "logs/report/summary.log",
     threads: 1
+    conda:
+        "../envs/g2p.yaml"
     resources:
         mem_mb=500,
         runtime=5,

@@ -9,6 +9,8 @@ rule forward_table:
     log:
         "logs/tables/forward.log",
     threads: 1
+    conda:
+        "../envs/g2p.yaml"
     resources:
         mem_mb=1000,
         runtime=5,
@@ -24,6 +26,8 @@ rule backward_table:
     log:
         "logs/tables/backward.log",
     threads: 1
+    conda:
+        "../envs/g2p.yaml"
     resources:
         mem_mb=1000,
         runtime=5,
