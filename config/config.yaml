@@ -25,8 +25,8 @@ body:
     shin_damping: 0.1               # design pass (published 1.0)
     thigh_stiffness: 80.0           # N m/rad; design pass: passive joint spring, sized to the muscles
     shin_stiffness: 80.0
-    thigh_springref: -0.1           # rad; design pass: centre of the cyclical task's thigh range
-    shin_springref: -0.1            # rad; centre of the shin range
+    thigh_springref: -0.4           # rad; design pass: spring rest biased toward the side the
+    shin_springref: 0.2             # rad; single hip muscle (M1) must reach (see README)
     armature: 0.01                  # kg m^2; design pass (published 0.1)
     solimplimit: [0.0, 0.8, 0.03]
     solreflimit: [0.02, 1.0]

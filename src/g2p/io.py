@@ -8,6 +8,7 @@ foreign file makes the reader fail with a message naming it.
 
 from __future__ import annotations
 
+import glob
 import json
 import os
 import subprocess
@@ -22,6 +23,8 @@ import pyarrow.parquet as pq
 
 PACKAGES = ("g2p", "mujoco", "torch", "numpy", "polars", "pyarrow", "statsmodels", "snakemake")
 META_KEY = b"g2p"
+_UMASK = os.umask(0)
+os.umask(_UMASK)
 
 
 def package_versions() -> dict[str, str]:
@@ -52,12 +55,25 @@ def provenance(config_hash: str, seed: int | None, **extra) -> dict:
             "git_commit": git_commit(), **extra}
 
 
+def remove_stale_tmp(path: str | Path) -> None:
+    """Remove temporary files a killed writer of ``path`` left (``.{name}.*.tmp``).
+
+    SIGKILL skips the cleanup of an atomic write; the rerun that rewrites ``path`` calls this
+    (one job owns each output path, so no live writer's file is removed).
+    """
+    path = Path(path)
+    for stale in path.parent.glob(f".{glob.escape(path.name)}.*.tmp"):
+        stale.unlink(missing_ok=True)
+
+
 def _atomic(path: Path, write) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale_tmp(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     os.close(fd)
     try:
         write(tmp)
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; datasets are for sharing
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

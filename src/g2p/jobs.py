@@ -158,6 +158,7 @@ def learn_job(cfg: dict, curriculum: str, task: str, configuration: str, seed: i
         log.info("stage %d %s: rmse %s", stage, case,
                  [round(a.rmse_rad, 4) for a in attempts])
     W, b = im.to_affine(model)
+    io.remove_stale_tmp(out_model)  # save_checkpoint's temp file, if a killed run left one
     im.save_checkpoint(model, out_model, {**labels, "stage": len(cases) - 1})
     io.save_npz(out_affine, W=W, b=b, meta=np.array(json.dumps({**meta, **labels})))
     io.write_parquet(forward_frame(forward, labels), out_forward, meta)

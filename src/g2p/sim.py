@@ -23,6 +23,9 @@ _STATE = int(mujoco.mjtState.mjSTATE_TIME | mujoco.mjtState.mjSTATE_QPOS
              | mujoco.mjtState.mjSTATE_QVEL | mujoco.mjtState.mjSTATE_ACT)
 
 
+_STATE_CTRL = _STATE | int(mujoco.mjtState.mjSTATE_CTRL)  # ctrl is stored last
+
+
 class SimulationError(RuntimeError):
     """The simulation diverged (NaN, or a MuJoCo warning such as bad accelerations)."""
 
@@ -133,26 +136,25 @@ def run_closed_loop(body: Body, controller: Controller, n_steps: int,
 
     ``q`` is a view of the 8 leg joint angles, ``touch_prev`` the touch sensed at the
     previous step (zeros at the first), ``ctrl_out`` MuJoCo's control vector to write.
-    Per step the loop does one controller call, one ``mj_step`` and two buffer copies.
+    Per step the loop does one controller call, one ``mj_step``, one touch copy and one
+    ``mj_getState`` (state and applied controls into a preallocated row).
     """
     m = body.model
     d = mujoco.MjData(m)
-    qs, vs = body.qpos_start, body.qvel_start
+    qs = body.qpos_start
     q = d.qpos[qs:qs + N_JOINTS]
     touch = d.sensordata[:N_LEGS]  # after mj_step: sensed at the state before that step
     ctrl = d.ctrl
-    states = np.empty((n_steps, mujoco.mj_stateSize(m, _STATE)))
-    acts = np.empty((n_steps, N_MUSCLES))
+    states = np.empty((n_steps, mujoco.mj_stateSize(m, _STATE_CTRL)))
     sens = np.empty((n_steps, N_LEGS))
     s0 = initial_state(body)
     step, get_state = mujoco.mj_step, mujoco.mj_getState
     for t in range(n_steps):
         controller(t, q, touch, ctrl)
-        acts[t] = ctrl
         step(m, d)
         sens[t] = touch
-        get_state(m, d, states[t], _STATE)
-    np.clip(acts, 0.0, 1.0, out=acts)  # what MuJoCo applied (ctrllimited)
+        get_state(m, d, states[t], _STATE_CTRL)  # state after the step, and the ctrl applied
+    acts = np.clip(states[:, -m.nu:], 0.0, 1.0)  # what MuJoCo applied (ctrllimited)
+    states = states[:, :-m.nu]
     _check(body, states[:, 0], states, what)
-    del vs
     return _split(body, s0, states, sens, acts)

@@ -52,6 +52,7 @@ rule summary:
         report("results/summary.md", caption="../report/summary.rst", category="Summary"),
     params:
         config_hash=g2pcfg.config_hash(config),
+        command="snakemake --cores 2 --configfile " + " ".join(map(str, workflow.configfiles)),
     log:
         "logs/report/summary.log",
     threads: 1

@@ -7,7 +7,7 @@ with job_log(snakemake.log[0]):
     summary_job(snakemake.input.forward, snakemake.input.backward, snakemake.input.anova,
                 snakemake.output[0], {
                     "date": datetime.date.today().isoformat(),
-                    "command": "snakemake --cores 2",
+                    "command": snakemake.params.command,
                     "config_hash": snakemake.params.config_hash,
                     "commit": git_commit(),
                 })

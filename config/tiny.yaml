@@ -1,0 +1,19 @@
+# Tiny preset for tests/test_pipeline.py (kill and resume, corrupted inputs): every stage of
+# the pipeline in about half a minute. Not a study: its numbers mean nothing. Run with
+#   snakemake --cores 2 --configfile config/config.yaml config/tiny.yaml
+babble:
+  duration_s: 5.0
+task:
+  cyclical: {duration_s: 2.0}
+  p2p: {duration_s: 2.0}
+learn:
+  refinements: 1
+seeds: [0, 1]
+curricula:
+  tiny: [air, floor]                                  # two stages: a warm start is exercised
+study:
+  curricula: [tiny]
+  tasks: [cyclical]
+  configurations:                                     # the two sides of the feedback comparison
+    - {feedback: false, tactile: false, ann: multi}
+    - {feedback: true,  tactile: false, ann: multi}

@@ -1,0 +1,94 @@
+"""Benchmarks that print their figures (speed targets live here, not in timed tests).
+
+``python -m g2p.bench --json``: per case, the closed-loop step time with the study's controller
+shape (an affine map over the full 28-input vector plus position-error feedback and touch) and
+the bare ``mj_step`` time on the same controls (MuJoCo's C rollout, so the same contacts and
+limits are solved), each the median of several repeats, in microseconds.
+``python -m g2p.bench --learn --json``: one whole curriculum (best configuration, cyclical, E2H,
+the config's babbling length and refinements, backward tests) on one core, in seconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import mujoco
+import numpy as np
+from mujoco import rollout
+
+from g2p import body as body_mod
+from g2p import config as cfg_mod
+from g2p.controller import AffineController
+from g2p.layout import N_MUSCLES
+from g2p.sim import initial_state, run_closed_loop
+from g2p.tasks import desired
+
+
+def _bare_step_us(b: body_mod.Body, act: np.ndarray) -> float:
+    """``mj_step`` alone on the same controls (MuJoCo's C rollout loop, no Python per step)."""
+    s0 = initial_state(b)
+    d = mujoco.MjData(b.model)
+    ctrl = np.ascontiguousarray(act[None])
+    t0 = time.perf_counter()
+    rollout.rollout(b.model, d, s0[None], ctrl, control_spec=int(mujoco.mjtState.mjSTATE_CTRL))
+    return (time.perf_counter() - t0) / len(act) * 1e6
+
+
+def _closed_loop(cfg: dict, b: body_mod.Body, n: int, W: np.ndarray) -> tuple[float, np.ndarray]:
+    target = desired("cyclical", cfg["task"], b.dt, None)
+    reps = int(np.ceil(n / len(target)))
+    q, dq, ddq = (np.tile(a, (reps, 1))[:n] for a in (target.q, target.dq, target.ddq))
+    fb = cfg["feedback"]
+    ctl = AffineController(W, np.full(N_MUSCLES, 0.5), q, dq, ddq, b.dt, True,
+                           (fb["kp"], fb["ki"], fb["kd"]), True)
+    t0 = time.perf_counter()
+    trial = run_closed_loop(b, ctl.step, n, what="benchmark")
+    return (time.perf_counter() - t0) / n * 1e6, trial.act
+
+
+def bench_steps(cfg: dict, n_steps: int = 4000, repeats: int = 7) -> dict:
+    """Closed-loop step vs bare ``mj_step`` over the same trajectory (same physics work)."""
+    W = np.random.default_rng(0).normal(0, 0.02, size=(N_MUSCLES, 28))
+    out: dict = {"mj_step_us": {}, "closed_loop_step_us": {}, "ratio": {}}
+    for case in cfg["cases"]:
+        b = body_mod.load_case(cfg, case)
+        bare, closed = [], []
+        for _ in range(repeats):  # interleaved so drifts in machine load hit both alike
+            us, act = _closed_loop(cfg, b, n_steps, W)
+            closed.append(us)
+            bare.append(_bare_step_us(b, act))
+        out["mj_step_us"][case] = float(np.median(bare))
+        out["closed_loop_step_us"][case] = float(np.median(closed))
+        out["ratio"][case] = out["closed_loop_step_us"][case] / out["mj_step_us"][case]
+    return out
+
+
+def bench_learn(cfg: dict, seed: int = 0) -> dict:
+    import torch
+
+    from g2p.learn import run_curriculum
+
+    torch.set_num_threads(1)
+    conf = cfg_mod.Configuration(feedback=True, tactile=True, ann="multi")
+    t0 = time.perf_counter()
+    r = run_curriculum(cfg, "E2H", "cyclical", conf, seed)
+    return {"learn_total_s": time.perf_counter() - t0, "learn_sim_s": r.timing.sim_s,
+            "learn_train_s": r.timing.train_s, "configuration": conf.name,
+            "backward_rmse_deg": {a.case: float(np.degrees(a.rmse_rad)) for a in r.backward}}
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(prog="python -m g2p.bench", description=__doc__)
+    ap.add_argument("--config", nargs="+", default=["config/config.yaml"])
+    ap.add_argument("--learn", action="store_true", help="benchmark one whole curriculum")
+    ap.add_argument("--json", action="store_true", help="print one JSON object")
+    args = ap.parse_args(argv)
+    cfg = cfg_mod.load(*args.config)
+    res = bench_learn(cfg) if args.learn else bench_steps(cfg)
+    print(json.dumps(res, indent=None if args.json else 2))
+
+
+if __name__ == "__main__":
+    main()
