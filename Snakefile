@@ -21,4 +21,5 @@ rule all:
         "results/tables/anova.parquet",
         "results/figures",
         "results/summary.md",
+        "results/audit/body.parquet",
     default_target: True
