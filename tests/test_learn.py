@@ -1,0 +1,126 @@
+"""The learning loop: a short curriculum end to end, determinism, and its errors."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+
+from g2p import learn, perform
+from g2p.config import Configuration
+from g2p.io import save_npz
+from g2p.jobs import load_affine
+
+
+@pytest.fixture(scope="module")
+def short_cfg(cfg) -> dict:
+    """Tiny durations: 2 s babbling, 1 s tasks, one refinement, a two-case curriculum."""
+    c = copy.deepcopy(cfg)
+    c["babble"]["duration_s"] = 2.0
+    c["task"]["cyclical"]["duration_s"] = 1.0
+    c["task"]["p2p"]["duration_s"] = 1.0
+    c["learn"]["refinements"] = 1
+    c["ann"]["epochs_babble"] = 3
+    c["ann"]["epochs_refine"] = 2
+    c["curricula"] = {"short": ["air", "floor"]}
+    return c
+
+
+@pytest.fixture(scope="module")
+def best_run(short_cfg):
+    conf = Configuration(feedback=True, tactile=True, ann="multi")
+    return learn.run_curriculum(short_cfg, "short", "cyclical", conf, seed=3)
+
+
+def test_short_curriculum_records_forward_and_backward(best_run, short_cfg):
+    r = best_run
+    got = [(a.stage, a.case, a.refinement) for a in r.forward]
+    # stage 0: after babbling (1) and after one refinement (2); stage 1 also refinement 0
+    assert got == [(0, "air", 1), (0, "air", 2), (1, "floor", 0), (1, "floor", 1),
+                   (1, "floor", 2)]
+    assert [a.case for a in r.backward] == ["air", "floor"]
+    errors = [a.rmse_rad for a in r.forward + r.backward]
+    assert all(np.isfinite(e) and e > 0 for e in errors)
+    n = int(round(short_cfg["task"]["cyclical"]["duration_s"] / 0.0025))
+    assert all(len(a.trial) == n for a in r.forward)
+
+
+def test_rmse_is_recomputable_from_the_trial(best_run, short_cfg):
+    a = best_run.forward[-1]
+    q_des, q = a.target.q, a.trial.q
+    half = len(q) // 2
+    assert a.rmse_rad == pytest.approx(np.sqrt(np.mean((q_des[half:] - q[half:]) ** 2)))
+
+
+def test_same_seed_same_errors_other_seed_differs(best_run, short_cfg):
+    conf = Configuration(feedback=True, tactile=True, ann="multi")
+    again = learn.run_curriculum(short_cfg, "short", "cyclical", conf, seed=3)
+    assert [a.rmse_rad for a in again.forward] == [a.rmse_rad for a in best_run.forward]
+    assert [a.rmse_rad for a in again.backward] == [a.rmse_rad for a in best_run.backward]
+    other = learn.run_curriculum(short_cfg, "short", "cyclical", conf, seed=4)
+    assert [a.rmse_rad for a in other.forward] != [a.rmse_rad for a in best_run.forward]
+
+
+def test_babbling_is_shared_by_configurations(short_cfg):
+    a = learn.babble(short_cfg, "floor", 5)
+    b = learn.babble(short_cfg, "floor", 5)
+    np.testing.assert_array_equal(a.act, b.act)
+    assert not np.array_equal(a.act, learn.babble(short_cfg, "air", 5).act)
+    # the scaling babbling is a stream of its own
+    assert not np.array_equal(a.act, learn.scaling_babble(short_cfg, "short", 5).act)
+
+
+def test_samples_use_previous_touch(short_cfg):
+    trial = learn.babble(short_cfg, "floor", 1)
+    X, Y = learn.samples(trial)
+    np.testing.assert_array_equal(X[0, 24:], 0.0)
+    np.testing.assert_allclose(X[1:, 24:], trial.touch[:-1].astype(np.float32))
+    np.testing.assert_allclose(Y, trial.act.astype(np.float32))
+
+
+def test_p2p_targets_repeat_within_a_case_and_differ_backward(short_cfg):
+    t1 = perform.task_trajectory(short_cfg, "p2p", "floor", 2, backward=False, dt=0.0025)
+    t2 = perform.task_trajectory(short_cfg, "p2p", "floor", 2, backward=False, dt=0.0025)
+    tb = perform.task_trajectory(short_cfg, "p2p", "floor", 2, backward=True, dt=0.0025)
+    np.testing.assert_array_equal(t1.q, t2.q)
+    assert not np.array_equal(t1.q, tb.q)
+
+
+def test_diverging_attempt_names_case_and_refinement(short_cfg, best_run):
+    W = np.full((12, 28), 1e9)  # absurd map: activations pinned, then a huge kick
+    bad = copy.deepcopy(short_cfg)
+    bad["body"]["muscle"]["force"] = 1e9
+    from g2p.body import _cached
+
+    _cached.cache_clear()
+    conf = Configuration(feedback=True, tactile=False, ann="multi")
+    target = perform.task_trajectory(bad, "cyclical", "floor", 0, backward=False, dt=0.0025)
+    with pytest.raises(perform.DivergedError, match=r"floor.*step \d+"):
+        perform.attempt(bad, W, np.zeros(12), conf, "floor", target,
+                        "cyclical attempt, case 'floor' refinement 3")
+    _cached.cache_clear()
+
+
+def test_hybrid_needs_tactile():
+    from g2p.config import ConfigError
+
+    with pytest.raises(ConfigError, match="hybrid"):
+        Configuration(feedback=True, tactile=False, ann="hybrid")
+    with pytest.raises(ConfigError, match="unknown ann"):
+        Configuration(feedback=True, tactile=True, ann="deep")
+
+
+def test_exported_map_of_another_run_is_refused(tmp_path):
+    path = tmp_path / "affine.npz"
+    import json
+
+    save_npz(path, W=np.zeros((12, 28)), b=np.zeros(12),
+             meta=np.array(json.dumps({"ann": "multi", "seed": 1})))
+    W, b = load_affine(path, {"ann": "multi", "seed": 1})
+    assert W.shape == (12, 28)
+    with pytest.raises(ValueError, match="seed"):
+        load_affine(path, {"ann": "multi", "seed": 2})
+    path.write_bytes(path.read_bytes()[:40])
+    with pytest.raises(ValueError, match="affine.npz"):
+        load_affine(path, {})
