@@ -17,3 +17,7 @@ study:
   configurations:                                     # the two sides of the feedback comparison
     - {feedback: false, tactile: false, ann: multi}
     - {feedback: true,  tactile: false, ann: multi}
+audit:                                                # the body audit, cut to a token size
+  n_postures: 20
+  hold_s: 0.2
+  grid: 4

@@ -1,0 +1,508 @@
+"""The Snakemake pipeline end to end, in temporary copies of the workflow.
+
+One quick-preset run (``config/quick.yaml``, about 90 s on 2 cores) is shared by the tests of
+its outputs, of the dry runs and of determinism; a tiny preset (``config/tiny.yaml``, about
+25 s) is run uninterrupted once and serves the kill-and-resume and corrupted-input tests.
+Each run happens in its own copy of ``Snakefile``, ``workflow/`` and ``config/`` (never
+``results/`` or ``.snakemake/``), so the tests neither need nor touch the checkout's results.
+The whole file takes about 3 to 4 minutes.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import polars as pl
+import pytest
+
+from g2p.config import configurations, load
+from g2p.io import read_meta
+
+ROOT = Path(__file__).resolve().parents[1]
+BIN = ROOT / ".venv" / "bin"
+SNAKEMAKE = BIN / "snakemake" if (BIN / "snakemake").is_file() else Path(sys.executable).with_name(
+    "snakemake")
+QUICK = ("--configfile", "config/config.yaml", "config/quick.yaml")
+TINY = ("--configfile", "config/config.yaml", "config/tiny.yaml")
+CORES = ("--cores", "2")
+
+# Generous limits: a hang fails the test instead of blocking the suite.
+QUICK_TIMEOUT = 900
+TINY_TIMEOUT = 300
+SHORT_TIMEOUT = 120
+
+FORWARD_SCHEMA = {
+    "curriculum": pl.String, "task": pl.String, "feedback": pl.Boolean, "tactile": pl.Boolean,
+    "ann": pl.String, "seed": pl.Int64, "stage": pl.Int64, "case": pl.String,
+    "refinement": pl.Int64, "rmse_rad": pl.Float64,
+}
+BACKWARD_SCHEMA = {
+    "curriculum": pl.String, "task": pl.String, "feedback": pl.Boolean, "tactile": pl.Boolean,
+    "ann": pl.String, "seed": pl.Int64, "case": pl.String, "rmse_rad": pl.Float64,
+}
+PROVENANCE_KEYS = {"config_hash", "seed", "packages", "git_commit"}
+TABLES = ("forward", "backward", "anova")
+
+
+# --- helpers -------------------------------------------------------------------------------------
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["PATH"] = f"{SNAKEMAKE.parent}{os.pathsep}{env.get('PATH', '')}"
+    env.setdefault("MPLBACKEND", "Agg")
+    return env
+
+
+def _tail(text: str | bytes | None, n: int = 40) -> str:
+    if isinstance(text, bytes):
+        text = text.decode(errors="replace")
+    return "\n".join((text or "").splitlines()[-n:])
+
+
+def _errors(text: str | None, n: int = 30) -> str:
+    """The lines of Snakemake's output that report an error (they may be far from the tail)."""
+    lines = (text or "").splitlines()
+    hits = [i for i, line in enumerate(lines) if re.search(r"Error|Exception|Traceback", line)]
+    keep = sorted({j for i in hits for j in range(i, min(i + 6, len(lines)))})
+    return "\n".join(lines[j] for j in keep[:n])
+
+
+def _describe(proc: subprocess.CompletedProcess) -> str:
+    return (f"command: {' '.join(map(str, proc.args))}\nexit code: {proc.returncode}\n"
+            f"--- error lines ---\n{_errors(proc.stdout)}\n{_errors(proc.stderr)}\n"
+            f"--- stdout (tail) ---\n{_tail(proc.stdout)}\n--- stderr (tail) ---\n"
+            f"{_tail(proc.stderr)}")
+
+
+def smk(cwd: Path, *args: str, timeout: float = SHORT_TIMEOUT,
+        check: bool = True) -> subprocess.CompletedProcess:
+    """Run the venv's snakemake in ``cwd``; with ``check``, fail with the tail of its output."""
+    cmd = [str(SNAKEMAKE), *args]
+    try:
+        proc = subprocess.run(cmd, cwd=cwd, env=_env(), capture_output=True, text=True,
+                              timeout=timeout)
+    except subprocess.TimeoutExpired as e:
+        pytest.fail(f"timed out after {timeout} s: {' '.join(cmd)}\n--- stderr (tail) ---\n"
+                    f"{_tail(e.stderr)}")
+    if check:
+        assert proc.returncode == 0, f"snakemake failed in {cwd}\n{_describe(proc)}"
+    return proc
+
+
+def copy_workflow(dest: Path) -> Path:
+    """A fresh copy of the workflow (Snakefile, workflow/, config/), without results."""
+    dest.mkdir(parents=True, exist_ok=True)
+    shutil.copy2(ROOT / "Snakefile", dest / "Snakefile")
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
+    shutil.copytree(ROOT / "workflow", dest / "workflow", ignore=ignore)
+    shutil.copytree(ROOT / "config", dest / "config", ignore=ignore)
+    return dest
+
+
+def copy_run(src: Path, dest: Path) -> Path:
+    """A copy of a finished run directory (results, logs and Snakemake's metadata, mtimes kept)."""
+    shutil.copytree(src, dest, symlinks=True)
+    return dest
+
+
+def tables(workdir: Path) -> dict[str, pl.DataFrame]:
+    return {t: pl.read_parquet(workdir / "results" / "tables" / f"{t}.parquet") for t in TABLES}
+
+
+def sort_all(df: pl.DataFrame) -> pl.DataFrame:
+    return df.sort(df.columns)
+
+
+def assert_frames_equal(a: pl.DataFrame, b: pl.DataFrame, what: str) -> None:
+    assert a.schema == b.schema, f"{what}: schemas differ: {a.schema} vs {b.schema}"
+    assert a.shape == b.shape, f"{what}: shapes differ: {a.shape} vs {b.shape}"
+    a, b = sort_all(a), sort_all(b)
+    if not a.equals(b):
+        diff = pl.concat([a.with_row_index(), b.with_row_index()]).unique(
+            keep="none", maintain_order=True)
+        pytest.fail(f"{what}: data differ; rows present on one side only:\n{diff}")
+
+
+def dry_run_jobs(output: str) -> list[tuple[str, dict[str, str]]]:
+    """(rule, wildcards) of every job a non-quiet ``snakemake -n`` lists."""
+    jobs: list[tuple[str, dict[str, str]]] = []
+    for line in output.splitlines():
+        m = re.match(r"^(?:local)?rule (\w+):\s*$", line)
+        if m:
+            jobs.append((m.group(1), {}))
+            continue
+        m = re.match(r"^\s+wildcards: (.*)$", line)
+        if m and jobs:
+            jobs[-1][1].update(dict(kv.split("=", 1) for kv in m.group(1).split(", ")))
+    return jobs
+
+
+def study_grid(workdir: Path, *configfiles: str) -> dict:
+    """What the config of a run directory asks for (merged and validated like the workflow)."""
+    cfg = load(*(workdir / c for c in configfiles))
+    curricula = cfg["study"]["curricula"]
+    return {
+        "cfg": cfg,
+        "seeds": cfg["seeds"],
+        "curricula": curricula,
+        "tasks": cfg["study"]["tasks"],
+        "configurations": configurations(cfg),
+        "cases": {c: list(cfg["curricula"][c]) for c in curricula},
+        "all_cases": sorted({c for cur in curricula for c in cfg["curricula"][cur]}),
+        "refinements": cfg["learn"]["refinements"],
+    }
+
+
+def run_dirs(workdir: Path, grid: dict):
+    """(curriculum, task, Configuration, seed, path) of every run of the grid."""
+    for cur in grid["curricula"]:
+        for task in grid["tasks"]:
+            for conf in grid["configurations"]:
+                for seed in grid["seeds"]:
+                    yield cur, task, conf, seed, (workdir / "results" / "runs" / cur / task
+                                                   / conf.name / f"seed{seed}")
+
+
+# --- shared runs ---------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory) -> Path:
+    """The quick preset, run once to completion in a temporary copy of the workflow."""
+    work = copy_workflow(tmp_path_factory.mktemp("quick"))
+    t0 = time.perf_counter()
+    smk(work, *CORES, *QUICK, timeout=QUICK_TIMEOUT)
+    print(f"quick preset: {time.perf_counter() - t0:.1f} s in {work}")
+    return work
+
+
+@pytest.fixture(scope="module")
+def quick_grid(quick_run) -> dict:
+    return study_grid(quick_run, "config/config.yaml", "config/quick.yaml")
+
+
+@pytest.fixture(scope="module")
+def tiny_ref(tmp_path_factory) -> Path:
+    """The tiny preset, run once uninterrupted: the reference of the kill-and-resume test."""
+    work = copy_workflow(tmp_path_factory.mktemp("tiny_ref"))
+    smk(work, *CORES, *TINY, timeout=TINY_TIMEOUT)
+    return work
+
+
+# --- 1. the quick preset end to end --------------------------------------------------------------
+
+def test_quick_tables_schema_and_values(quick_run, quick_grid):
+    t = tables(quick_run)
+    fwd, bwd = t["forward"], t["backward"]
+    assert dict(fwd.schema) == FORWARD_SCHEMA, f"forward columns/dtypes: {fwd.schema}"
+    assert list(fwd.columns) == list(FORWARD_SCHEMA), f"forward column order: {fwd.columns}"
+    assert dict(bwd.schema) == BACKWARD_SCHEMA, f"backward columns/dtypes: {bwd.schema}"
+    assert list(bwd.columns) == list(BACKWARD_SCHEMA), f"backward column order: {bwd.columns}"
+    for name, df in (("forward", fwd), ("backward", bwd)):
+        assert df.null_count().sum_horizontal().item() == 0, f"{name} has nulls"
+        rmse = df["rmse_rad"]
+        bad = df.filter(~rmse.is_finite() | (rmse <= 0))
+        assert bad.is_empty(), f"{name}: non-finite or non-positive rmse_rad:\n{bad}"
+        assert rmse.max() < math.pi, f"{name}: implausible rmse_rad {rmse.max()} rad"
+
+    g = quick_grid
+    R = g["refinements"]
+    runs_per_curriculum = len(g["tasks"]) * len(g["configurations"]) * len(g["seeds"])
+    # per run: stage 0 has refinements 1..R+1, every later stage 0..R+1
+    n_fwd = sum(runs_per_curriculum * ((R + 1) + (len(cases) - 1) * (R + 2))
+                for cases in g["cases"].values())
+    n_bwd = sum(runs_per_curriculum * len(cases) for cases in g["cases"].values())
+    n_stages = sum(runs_per_curriculum * len(cases) for cases in g["cases"].values())
+    assert fwd.height == n_fwd, f"forward rows: {fwd.height}, expected {n_fwd}"
+    assert bwd.height == n_bwd, f"backward rows: {bwd.height}, expected {n_bwd}"
+
+    confs = {(c.feedback, c.tactile, c.ann) for c in g["configurations"]}
+    for name, df in (("forward", fwd), ("backward", bwd)):
+        got = set(df.select("feedback", "tactile", "ann").unique().iter_rows())
+        assert got == confs, f"{name} configurations {got} != config {confs}"
+        assert sorted(df["seed"].unique()) == sorted(g["seeds"]), f"{name} seeds"
+        assert set(df["curriculum"].unique()) == set(g["curricula"]), f"{name} curricula"
+        assert set(df["task"].unique()) == set(g["tasks"]), f"{name} tasks"
+
+    run_key = ["curriculum", "task", "feedback", "tactile", "ann", "seed"]
+    dup = fwd.filter(fwd.select(*run_key, "stage", "refinement").is_duplicated())
+    assert dup.is_empty(), f"duplicated forward attempts:\n{dup}"
+    stages = fwd.group_by(*run_key, "stage", "case").agg(pl.col("refinement").sort())
+    for row in stages.iter_rows(named=True):
+        order = g["cases"][row["curriculum"]]
+        assert order[row["stage"]] == row["case"], f"stage/case mismatch: {row}"
+        first = 1 if row["stage"] == 0 else 0
+        assert row["refinement"] == list(range(first, R + 2)), f"refinements of {row}"
+    assert stages.height == n_stages, f"{stages.height} (run, stage) groups, expected {n_stages}"
+
+    dup = bwd.filter(bwd.select(*run_key, "case").is_duplicated())
+    assert dup.is_empty(), f"duplicated backward attempts:\n{dup}"
+    assert set(bwd["case"].unique()) == set(g["all_cases"])
+
+
+def test_quick_anova_figures_summary(quick_run):
+    res = quick_run / "results"
+    anova = pl.read_parquet(res / "tables" / "anova.parquet")
+    assert anova.height > 0, "anova table is empty"
+    figs = res / "figures"
+    png = {p.stem for p in figs.glob("*.png")}
+    svg = {p.stem for p in figs.glob("*.svg")}
+    assert png, f"no PNG figures in {figs}: {sorted(os.listdir(figs))}"
+    assert png == svg, f"PNG and SVG figures differ: {sorted(png ^ svg)}"
+    empty = [p.name for p in figs.glob("*.*g") if p.stat().st_size == 0]
+    assert not empty, f"empty figure files: {empty}"
+    summary = res / "summary.md"
+    assert summary.is_file() and summary.stat().st_size > 0, "summary.md missing or empty"
+
+
+def test_quick_provenance(quick_run):
+    files = sorted((quick_run / "results").rglob("*.parquet"))
+    assert len(files) > 10, f"too few Parquet files: {files}"
+    for p in files:
+        meta = read_meta(p)
+        missing = PROVENANCE_KEYS - set(meta)
+        assert not missing, f"{p.relative_to(quick_run)} lacks provenance keys {missing}: {meta}"
+        assert isinstance(meta["packages"], dict) and "g2p" in meta["packages"], (
+            f"{p.relative_to(quick_run)}: packages {meta['packages']}")
+        assert meta["config_hash"], f"{p.relative_to(quick_run)}: empty config_hash"
+
+
+def test_quick_run_dirs_and_logs(quick_run, quick_grid):
+    g = quick_grid
+    missing = []
+    for cur, task, conf, seed, rdir in run_dirs(quick_run, g):
+        for f in ("forward.parquet", "model.pt", "affine.npz", "backward.parquet",
+                  "backward_trials.parquet"):
+            if not (rdir / f).is_file():
+                missing.append(rdir / f)
+        expected = [f"stage{i}-{case}" for i, case in enumerate(g["cases"][cur])]
+        got = sorted(p.name for p in (rdir / "stages").glob("stage*"))
+        assert got == expected, f"{rdir}: stage dirs {got}, expected {expected}"
+        for s in expected:
+            for f in ("model.pt", "trials.parquet"):
+                if not (rdir / "stages" / s / f).is_file():
+                    missing.append(rdir / "stages" / s / f)
+        log = quick_run / "logs" / "learn" / cur / task / conf.name / f"seed{seed}.log"
+        if not log.is_file():
+            missing.append(log)
+        elif "run done" not in log.read_text():
+            missing.append(f"'run done' in {log}")
+        log = quick_run / "logs" / "backward" / cur / task / conf.name / f"seed{seed}.log"
+        if not log.is_file():
+            missing.append(log)
+    # every job Snakemake ran declared a log; each must exist (whatever rules the workflow has)
+    (smk_log,) = sorted((quick_run / ".snakemake" / "log").glob("*.snakemake.log"))
+    text = smk_log.read_text()
+    declared = re.findall(r"^\s+log: (.+)$", text, re.M)
+    n_jobs = len(re.findall(r"^(?:local)?rule (?!all:)\w+:", text, re.M))
+    assert len(declared) == n_jobs, f"{n_jobs} jobs but {len(declared)} declared logs"
+    for group in declared:
+        missing += [quick_run / f for f in group.split(", ") if not (quick_run / f).is_file()]
+    logs = quick_run / "logs"
+    for seed in g["seeds"]:
+        for c in g["all_cases"]:
+            if not (logs / "babble" / c / f"seed{seed}.log").is_file():
+                missing.append(logs / "babble" / c / f"seed{seed}.log")
+        for c in g["curricula"]:
+            if not (logs / "scaling" / c / f"seed{seed}.log").is_file():
+                missing.append(logs / "scaling" / c / f"seed{seed}.log")
+    for rel in ("tables/forward.log", "tables/backward.log", "report/anova.log",
+                "report/figures.log", "report/summary.log"):
+        if not (logs / rel).is_file():
+            missing.append(logs / rel)
+    assert not missing, "missing outputs or logs:\n" + "\n".join(map(str, missing))
+
+
+# --- 2. nothing to do after a finished run -------------------------------------------------------
+
+def test_dry_run_after_finished_run_is_empty(quick_run):
+    proc = smk(quick_run, "-n", *QUICK)
+    out = proc.stdout + proc.stderr
+    assert "Nothing to be done" in out, f"dry run would do something\n{_describe(proc)}"
+    assert not dry_run_jobs(out), f"dry run lists jobs: {dry_run_jobs(out)}"
+
+
+# --- 3. one more seed reruns only that seed's jobs and the aggregation ---------------------------
+
+def test_extra_seed_dry_run_lists_only_new_seed(quick_run, quick_grid):
+    # `--config seeds=[0,1,2,3]` does not work: Snakemake parses the list items as strings
+    # (YAML BaseLoader) and the schema wants integers, so the new seed list is a configfile.
+    g = quick_grid
+    new = max(g["seeds"]) + 1
+    extra = quick_run / "config" / "test_extra_seed.yaml"
+    extra.write_text(f"seeds: {[*g['seeds'], new]}\n")
+    try:
+        proc = smk(quick_run, "-n", *QUICK, "config/test_extra_seed.yaml")
+    finally:
+        extra.unlink()
+    jobs = dry_run_jobs(proc.stdout + proc.stderr)
+    assert jobs, f"dry run lists no jobs\n{_describe(proc)}"
+    per_seed = {"babble", "scaling_babble", "learn", "backward"}
+    aggregate = {"forward_table", "backward_table", "anova", "figures", "summary", "all"}
+    rules = {r for r, _ in jobs}
+    assert rules == per_seed | aggregate, f"rules listed: {sorted(rules)}"
+    old = [(r, w) for r, w in jobs if "seed" in w and w["seed"] != str(new)]
+    assert not old, f"jobs for existing seeds listed: {old}"
+    no_seed = [(r, w) for r, w in jobs if r in per_seed and "seed" not in w]
+    assert not no_seed, f"per-seed jobs without a seed wildcard: {no_seed}"
+    counts = {r: sum(1 for j, _ in jobs if j == r) for r in rules}
+    n_runs = len(g["curricula"]) * len(g["tasks"]) * len(g["configurations"])
+    assert counts["babble"] == len(g["all_cases"]), counts
+    assert counts["scaling_babble"] == len(g["curricula"]), counts
+    assert counts["learn"] == n_runs and counts["backward"] == n_runs, counts
+    assert all(counts[r] == 1 for r in aggregate), counts
+    assert not (quick_run / "results" / "babble" / "air" / f"seed{new}.parquet").exists(), (
+        "the dry run wrote outputs")
+
+
+# --- 4. same config and seed, same data ----------------------------------------------------------
+
+def test_rerun_of_learn_job_is_identical(quick_run, quick_grid, tmp_path):
+    work = copy_run(quick_run, tmp_path / "rerun")
+    cur, task, conf, seed, rdir = next(
+        r for r in run_dirs(work, quick_grid) if r[2].ann == "multi" and r[2].tactile)
+    rel = rdir.relative_to(work)
+    before = {f: pl.read_parquet(rdir / f) for f in
+              ("forward.parquet", *(str(p.relative_to(rdir)) for p in
+                                    sorted((rdir / "stages").glob("*/trials.parquet"))))}
+    meta_before = read_meta(rdir / "forward.parquet")
+    mtime = (rdir / "forward.parquet").stat().st_mtime_ns
+    proc = smk(work, *CORES, "--forcerun", "learn", *QUICK, "--", str(rel / "forward.parquet"),
+               timeout=TINY_TIMEOUT)
+    ran = re.findall(r"^(?:local)?rule (\w+):", proc.stderr + proc.stdout, re.M)
+    assert ran == ["learn"], f"expected exactly the learn job to run, got {ran}"
+    assert (rdir / "forward.parquet").stat().st_mtime_ns != mtime, "learn job did not rerun"
+    for f, df in before.items():
+        assert_frames_equal(pl.read_parquet(rdir / f), df, f"{rel / f} after rerun")
+    meta = read_meta(rdir / "forward.parquet")
+    assert meta["config_hash"] == meta_before["config_hash"]
+    assert meta["seed"] == meta_before["seed"] == seed
+
+
+# --- 5. kill and resume --------------------------------------------------------------------------
+
+def test_kill_and_resume_matches_uninterrupted_run(tiny_ref, tmp_path):
+    work = copy_workflow(tmp_path / "killed")
+    grid = study_grid(work, "config/config.yaml", "config/tiny.yaml")
+    learn_outputs = [r[4] / "forward.parquet" for r in run_dirs(work, grid)]
+    assert len(learn_outputs) >= 3, "tiny config must have several learn jobs to kill between"
+    final = work / "results" / "tables" / "forward.parquet"
+    out, err = open(tmp_path / "stdout", "w"), open(tmp_path / "stderr", "w")
+    proc = subprocess.Popen([str(SNAKEMAKE), *CORES, *TINY], cwd=work, env=_env(),
+                            stdout=out, stderr=err, start_new_session=True)
+    try:
+        deadline = time.monotonic() + TINY_TIMEOUT
+        while not any(p.exists() for p in learn_outputs):
+            assert proc.poll() is None, (
+                f"snakemake ended (exit {proc.returncode}) before any learn output existed\n"
+                f"{_tail((tmp_path / 'stderr').read_text())}")
+            assert time.monotonic() < deadline, "no learn output before the timeout"
+            time.sleep(0.05)
+        done_at_kill = [p for p in learn_outputs if p.exists()]
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(timeout=30)
+        out.close()
+        err.close()
+    assert proc.returncode == -signal.SIGKILL
+    assert not final.exists(), "the run finished before it was killed; tiny config too small?"
+    assert len(done_at_kill) < len(learn_outputs), "every learn job finished before the kill"
+
+    # A plain rerun refuses: the SIGKILLed Snakemake left its lock (LockException, "--unlock")
+    # and, if the kill landed after a running job had written an output (learn's stages/
+    # directory, or a finished file not yet registered), incomplete-file markers
+    # (IncompleteFilesException, which Snakemake checks first).
+    plain = smk(work, *CORES, *TINY, check=False)
+    plain_out = plain.stdout + plain.stderr
+    assert plain.returncode != 0, f"a plain rerun after SIGKILL ran\n{_describe(plain)}"
+    assert "--unlock" in plain_out or "IncompleteFilesException" in plain_out, _describe(plain)
+    smk(work, "--unlock", *TINY)
+    # A dry run (which takes no lock) shows whether --rerun-incomplete is needed this time.
+    probe = smk(work, "-n", *TINY, check=False)
+    needed = "IncompleteFilesException" in probe.stdout + probe.stderr
+    print(f"after the kill, --rerun-incomplete was {'needed' if needed else 'not needed'}")
+    if not needed:
+        assert probe.returncode == 0, _describe(probe)
+    # What a writer killed mid-write leaves behind; rewriting its file must remove it.
+    stale = final.parent / f".{final.name}.killed.tmp"
+    stale.parent.mkdir(parents=True, exist_ok=True)
+    stale.write_bytes(b"half a file")
+
+    smk(work, *CORES, "--rerun-incomplete", *TINY, timeout=TINY_TIMEOUT)
+
+    got, ref = tables(work), tables(tiny_ref)
+    for t in TABLES:
+        assert_frames_equal(got[t], ref[t], f"{t} table after kill and resume")
+    leftovers = sorted(str(p.relative_to(work)) for p in (work / "results").rglob("*.tmp"))
+    assert not leftovers, f"temporary files left in results/: {leftovers}"
+    proc = smk(work, "-n", *TINY)
+    assert "Nothing to be done" in proc.stdout + proc.stderr, _describe(proc)
+
+
+# --- 6. a corrupted input fails the job, naming the file -----------------------------------------
+
+def test_corrupted_babbling_fails_learn_naming_file(tiny_ref, tmp_path):
+    work = copy_run(tiny_ref, tmp_path / "corrupt")
+    grid = study_grid(work, "config/config.yaml", "config/tiny.yaml")
+    cur, task, conf, seed, rdir = next(run_dirs(work, grid))
+    case = grid["cases"][cur][0]
+    bad = Path("results") / "babble" / case / f"seed{seed}.parquet"
+    size = (work / bad).stat().st_size
+    with open(work / bad, "r+b") as f:
+        f.truncate(size // 2)
+    target = rdir.relative_to(work) / "forward.parquet"
+    proc = smk(work, "--cores", "1", "--forcerun", "learn", *TINY, "--", str(target),
+               timeout=TINY_TIMEOUT, check=False)
+    assert proc.returncode != 0, f"learn succeeded on a truncated input\n{_describe(proc)}"
+    log = work / "logs" / "learn" / cur / task / conf.name / f"seed{seed}.log"
+    text = (log.read_text() if log.is_file() else "") + proc.stdout + proc.stderr
+    assert str(bad) in text, f"neither the log nor stderr names {bad}\n{_describe(proc)}"
+    assert str(bad) in log.read_text(), f"the job log does not name {bad}"
+    assert "unreadable" in log.read_text(), f"log does not say why:\n{_tail(log.read_text())}"
+    assert not (work / target).exists(), "the failed job's output was left behind"
+
+
+# --- 7. config errors fail fast, naming the key --------------------------------------------------
+
+@pytest.mark.parametrize(("extra", "cli", "key"), [
+    ("babble:\n  duration_s: -1\n", None, "duration_s"),
+    ("babble:\n  duraton_s: 5\n", None, "duraton_s"),
+    ("study:\n  curricula: [E2H, nope]\n", None, "study.curricula"),
+    (None, 'babble={"duration_s": -1}', "duration_s"),
+], ids=["negative-value", "unknown-key", "unknown-curriculum", "command-line"])
+def test_bad_config_fails_fast_naming_key(tmp_path, extra, cli, key):
+    work = copy_workflow(tmp_path / "w")
+    args = ["-n", *QUICK]
+    if extra is not None:
+        (work / "config" / "bad.yaml").write_text(extra)
+        args.append("config/bad.yaml")
+    if cli is not None:
+        args += ["--config", cli]
+    t0 = time.perf_counter()
+    proc = smk(work, *args, check=False, timeout=60)
+    elapsed = time.perf_counter() - t0
+    assert proc.returncode != 0, f"invalid config accepted\n{_describe(proc)}"
+    # With -n Snakemake logs to stdout, so look at both streams.
+    assert key in proc.stdout + proc.stderr, f"output does not name {key!r}\n{_describe(proc)}"
+    assert elapsed < 30, f"validation took {elapsed:.1f} s"
+    assert not (work / "results").exists(), "results written despite the invalid config"
+
+
+# --- 8. lint -------------------------------------------------------------------------------------
+
+def test_snakemake_lint_is_clean(tmp_path):
+    work = copy_workflow(tmp_path / "lint")
+    proc = smk(work, "--lint", check=False)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, _describe(proc)
+    assert "Lints for" not in out, f"snakemake --lint reports lints:\n{out}"
