@@ -52,7 +52,8 @@ rule summary:
         report("results/summary.md", caption="../report/summary.rst", category="Summary"),
     params:
         config_hash=g2pcfg.config_hash(config),
-        command="snakemake --cores 2 --configfile " + " ".join(map(str, workflow.configfiles)),
+        command="snakemake --cores 2 --configfile "
+        + " ".join(dict.fromkeys(os.path.relpath(f) for f in workflow.configfiles)),
     log:
         "logs/report/summary.log",
     threads: 1
