@@ -9,6 +9,7 @@ own length-range search does not converge on this design).
 
 from __future__ import annotations
 
+import json
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from functools import lru_cache
@@ -119,7 +120,7 @@ def build_mjcf(body: dict, case_cfg: dict, lengthranges: np.ndarray | None = Non
     h_wrap = leg["wrap_half_length"]
     r_limb = leg["limb_radius"]
     for name in LEGS:
-        sx, sy = _leg_signs(name)
+        sx, sy = _LEG_SIGNS[name]
         hip = np.array([sx * hips["x"], sy * hips["y"], 0.0])
         U = name.upper()
         for i, off in enumerate(leg["torso_sites"]):
@@ -171,10 +172,6 @@ def build_mjcf(body: dict, case_cfg: dict, lengthranges: np.ndarray | None = Non
                  lengthrange=lengthranges[idx] * mus["gear"], range=mus["operating_range"],
                  timeconst=mus["timeconst"], vmax=mus["vmax"])
     return ET.tostring(root, encoding="unicode")
-
-
-def _leg_signs(name: str) -> tuple[int, int]:
-    return _LEG_SIGNS[name]
 
 
 def tendon_length_ranges(model: mujoco.MjModel, qpos_start: int, n_grid: int) -> np.ndarray:
@@ -230,15 +227,11 @@ def _with_start_height(body: dict, spec: dict) -> dict:
 
 @lru_cache(maxsize=32)
 def _cached(body_json: str, cases_json: str, case: str) -> Body:
-    import json
-
     return build(json.loads(body_json), json.loads(cases_json), case)
 
 
 def load_case(cfg: dict, case: str) -> Body:
     """Compile (once per process) the model of ``case`` from a full config."""
-    import json
-
     return _cached(json.dumps(cfg["body"], sort_keys=True), json.dumps(cfg["cases"],
                    sort_keys=True), case)
 

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from g2p.config import ANNS
 from g2p.layout import (
     INPUT_COLS,
     N_KINEMATIC_INPUTS,
@@ -35,7 +36,6 @@ from g2p.layout import (
     leg_touch_input,
 )
 
-ANNS: tuple[str, ...] = ("single", "multi", "hybrid")
 N_INPUTS = len(INPUT_COLS)  # 28
 
 #: Adam's moment decay rates and epsilon, fixed to the standard values of Kingma & Ba (2015)
