@@ -165,25 +165,62 @@ def test_input_scale_replaces_degenerate_spreads():
     np.testing.assert_allclose(s[0], np.std(X[:, 0]))
 
 
-def test_manual_gradient_matches_autograd():
-    """The closed-form backward pass equals autograd through the two linear layers."""
+def test_moment_gradient_matches_autograd():
+    """Loss and gradient read off a batch's Gram matrix equal autograd through both layers."""
     for ann, tactile in ARCHS:
         s = spec(ann, tactile)
         X = random_inputs(64, seed=1)
         Y = np.random.default_rng(2).normal(size=(64, N_MUSCLES))
         model = InverseMap(s, input_scale(X), seed=3)
+        rows = im.sample_rows(X, Y)
+        mom = im._Moments.of(model)
+        S, yy = mom.blocks((rows.T @ rows).numpy().ravel())  # float32 Gram, as in training
+        p, grad = im._Params.of(model), im._Params.like(model)
+        sse = im._moment_sse_and_grads(p, S, yy, mom.n_in, grad)
+
         xb = model.group_view(model.scaled_rows(X))
         yb = model.group_view(model.grouped_targets(Y))
-        sse = im._sse_and_grads(model, xb, yb)
         params_ = [model.w1, model.b1, model.w2, model.b2]
         loss = torch.mean((model.forward_grouped(xb) - yb) ** 2)
-        auto = torch.autograd.grad(loss, params_)
-        torch.testing.assert_close(float(sse) / yb.numel(), loss.item(), rtol=1e-5, atol=0)
-        for p, g in zip(params_, auto, strict=True):
-            torch.testing.assert_close(p.grad, g, rtol=1e-4, atol=1e-7)
-        # The gradients live in the flat buffer that the Adam step reads.
-        torch.testing.assert_close(model.flat_grad, torch.cat([g.reshape(-1) for g in auto]),
-                                   rtol=1e-4, atol=1e-7)
+        dw1, db1, dw2, db2 = (g.double().numpy() for g in torch.autograd.grad(loss, params_))
+        np.testing.assert_allclose(sse / yb.numel(), loss.item(), rtol=1e-5)
+        n_in = mom.n_in
+        for got, want in ((grad.a1[:, :n_in], dw1), (grad.a1[:, n_in], db1), (grad.w2, dw2),
+                          (grad.b2, db2)):
+            np.testing.assert_allclose(got, want, rtol=1e-4, atol=1e-6)
+        # The moment layout maps back onto the model's flat vector exactly.
+        np.testing.assert_array_equal(p.to_model_layout(model), model.flat.numpy())
+        np.testing.assert_array_equal(p.from_model_layout(model, model.flat), p.flat)
+
+
+def test_training_equals_minibatch_adam_with_autograd():
+    """``train`` takes the same steps as textbook minibatch training: torch.optim.Adam on
+    autograd's MSE gradient over the same seeded split and shuffles."""
+    s = spec("multi", True)
+    X = random_inputs(700, seed=1)
+    Y, _ = linear_plant(s, X, seed=2)
+    Y = Y + np.random.default_rng(5).normal(0, 0.1, Y.shape)
+    p = params(lr=1e-2, batch_size=64)
+    model = InverseMap(s, input_scale(X), seed=3)
+    ref = InverseMap(s, input_scale(X), seed=3)
+    res = train(model, X, Y, epochs=3, params=p, seed=4)
+    assert res.best_epoch == 3  # so the kept weights are those after the last step
+
+    weights = [ref.w1, ref.b1, ref.w2, ref.b2]
+    opt = torch.optim.Adam(weights, lr=p.lr, betas=im.ADAM_BETAS, eps=im.ADAM_EPS)
+    x, y = torch.as_tensor(X), torch.as_tensor(Y)
+    gen = torch.Generator().manual_seed(4)
+    n = len(X)
+    n_val = round(p.val_fraction * n)
+    train_idx = torch.randperm(n, generator=gen)[n_val:]
+    for _ in range(3):
+        order = train_idx[torch.randperm(n - n_val, generator=gen)]
+        for start in range(0, len(order), p.batch_size):
+            idx = order[start : start + p.batch_size]
+            opt.zero_grad()
+            torch.mean((ref(x[idx]) - y[idx].float()) ** 2).backward()
+            opt.step()
+    torch.testing.assert_close(model.flat, ref.flat, rtol=1e-4, atol=1e-5)
 
 
 def test_warm_start_continues_training(tmp_path):

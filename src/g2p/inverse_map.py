@@ -154,7 +154,7 @@ class InverseMap(torch.nn.Module):
 
     Weights: ``w1`` (G, n_in, H), ``b1`` (G, H), ``w2`` (G, H, n_out), ``b2`` (G, n_out).
     The nets see ``x / scale``. The four weight tensors are views of one flat vector
-    (``flat``, gradients in ``flat_grad``) so that one Adam update touches one tensor.
+    (``flat``), so that one Adam update touches one vector.
     ``adam`` holds the Adam state so that training the same object again continues it
     (warm start); it is created by the first ``train`` call.
     """
@@ -184,14 +184,12 @@ class InverseMap(torch.nn.Module):
         sizes = [math.prod(shape) for shape, _ in shapes.values()]
         # Explicit dtypes: torch's global default dtype must not change the weights.
         self.flat = torch.empty(sum(sizes), dtype=torch.float32)
-        self.flat_grad = torch.zeros(sum(sizes), dtype=torch.float32)
         offset = 0
         for (name, (shape, fan_in)), size in zip(shapes.items(), sizes, strict=True):
             bound = 1.0 / math.sqrt(fan_in)  # PyTorch's nn.Linear default range
             view = self.flat[offset : offset + size].view(shape)
             view.copy_(torch.rand(shape, generator=gen, dtype=torch.float32) * (2 * bound) - bound)
             param = torch.nn.Parameter(view)  # shares storage with self.flat
-            param.grad = self.flat_grad[offset : offset + size].view(shape)
             self.register_parameter(name, param)
             offset += size
         self.adam: AdamState | None = None
@@ -233,55 +231,133 @@ def _check_2d(A: np.ndarray | torch.Tensor, n_cols: int, name: str) -> np.ndarra
     return A
 
 
-def _adam_step(flat: torch.Tensor, grad: torch.Tensor, st: AdamState, lr: float,
-               buf: torch.Tensor) -> None:
-    """One Adam update of ``flat`` in place (same formula as torch.optim.Adam, no decay).
+def sample_rows(X: np.ndarray | torch.Tensor, Y: np.ndarray | torch.Tensor) -> torch.Tensor:
+    """Samples as training rows: float32 (N, 41) = [28 raw inputs, 1, 12 activations].
 
-    Hand-written on the single flat vector: seven tensor ops instead of torch.optim's
-    per-call Python overhead, which was the largest cost of a minibatch step.
+    The constant column makes a batch's Gram matrix hold its sums and its size too, so
+    ``train_rows`` needs nothing else from the batch (see ``_moment_sse_and_grads``).
     """
-    beta1, beta2 = ADAM_BETAS
-    st.step += 1
-    st.exp_avg.lerp_(grad, 1 - beta1)
-    st.exp_avg_sq.mul_(beta2).addcmul_(grad, grad, value=1 - beta2)
-    bias1 = 1 - beta1**st.step
-    bias2 = 1 - beta2**st.step
-    torch.sqrt(st.exp_avg_sq, out=buf)
-    buf.div_(math.sqrt(bias2)).add_(ADAM_EPS)
-    flat.addcdiv_(st.exp_avg, buf, value=-lr / bias1)
+    x = torch.as_tensor(_check_2d(X, N_INPUTS, "X"), dtype=torch.float32)
+    y = torch.as_tensor(_check_2d(Y, N_MUSCLES, "Y"), dtype=torch.float32)
+    if x.shape[0] != y.shape[0]:
+        raise ValueError(f"X and Y differ in length: {x.shape[0]} vs {y.shape[0]}")
+    return torch.cat([x, torch.ones((x.shape[0], 1), dtype=torch.float32), y], dim=1)
 
 
-def _sse_and_grads(model: InverseMap, xb: torch.Tensor, yb: torch.Tensor) -> torch.Tensor:
-    """Sum of squared errors of a minibatch; writes the exact gradient of its MSE into
-    ``flat_grad`` (the gradients' storage). xb: (G, B, n_in), yb: (G, B, n_out).
+N_ROW = N_INPUTS + 1 + N_MUSCLES  # 41: the width of ``sample_rows``
 
-    Because both layers are linear (h = x W1 + b1), backpropagation needs the batch only
-    through C = xb^T r and s = sum(r) (r = residual): dW1 = C W2^T, db1 = s W2^T,
-    dW2 = h^T r = W1^T C + b1^T s, db2 = s, and the prediction is xb (W1 W2) + (b1 W2 + b2).
-    This is the same gradient as autograd's through the two layers, at a third of the
-    arithmetic and without autograd's per-op overhead; both dominated the step time for such
-    tiny layers.
+
+@dataclass
+class _Moments:
+    """How ``train_rows`` reads a model's loss off a (41, 41) Gram matrix of raw rows.
+
+    ``index`` cuts each group's block [scaled inputs, 1, targets] (G, m, m) out of the
+    flattened Gram matrix, ``factor`` applies the input scaling to it, ``yy`` picks the
+    diagonal entries of the 12 targets (their sum of squares). m = n_in + 1 + n_out.
     """
-    w1, b1, w2, b2 = model.w1, model.b1, model.w2, model.b2
-    with torch.no_grad():
-        w_eff = torch.bmm(w1, w2)  # (G, n_in, n_out)
-        b_eff = torch.baddbmm(b2.unsqueeze(1), b1.unsqueeze(1), w2)  # (G, 1, n_out)
-        r = torch.bmm(xb, w_eff).add_(b_eff).sub_(yb)  # residual (G, B, n_out)
-        sse = torch.vdot(r.view(-1), r.view(-1))
-        r.mul_(2.0 / r.numel())  # d(mean squared error) / d(prediction)
-        c = torch.bmm(xb.transpose(1, 2), r)  # (G, n_in, n_out)
-        s = b2.grad.unsqueeze(1)  # (G, 1, n_out) view of db2's storage
-        torch.sum(r, 1, keepdim=True, out=s)
-        w2_t = w2.transpose(1, 2)
-        torch.bmm(c, w2_t, out=w1.grad)
-        torch.bmm(s, w2_t, out=b1.grad.unsqueeze(1))
-        torch.bmm(w1.transpose(1, 2), c, out=w2.grad).baddbmm_(b1.unsqueeze(2), s)
-    return sse
+
+    index: np.ndarray
+    factor: np.ndarray
+    yy: np.ndarray
+    n_in: int
+
+    @classmethod
+    def of(cls, model: InverseMap) -> _Moments:
+        ins, outs = model.in_idx.numpy(), model.out_idx.numpy()
+        ones = np.full((ins.shape[0], 1), N_INPUTS)
+        cols = np.concatenate([ins, ones, N_INPUTS + 1 + outs], axis=1)
+        z = np.concatenate([1.0 / model.scale.numpy(), np.ones(1 + N_MUSCLES)])
+        index = cols[:, :, None] * N_ROW + cols[:, None, :]
+        yy = (N_INPUTS + 1 + np.arange(N_MUSCLES)) * (N_ROW + 1)
+        return cls(index, z[cols][:, :, None] * z[cols][:, None, :], yy, ins.shape[1])
+
+    def blocks(self, gram: np.ndarray) -> tuple[np.ndarray, float]:
+        """(G, m, m) float64 moments of each group's scaled rows, and the targets' sum of
+        squares, from a flattened (41 * 41,) Gram matrix."""
+        return (np.take(gram, self.index).astype(np.float64) * self.factor,
+                float(np.take(gram, self.yy).astype(np.float64).sum()))
 
 
-def _mse(model: InverseMap, xg: torch.Tensor, yg: torch.Tensor) -> float:
-    with torch.no_grad():
-        return float(torch.mean((model.forward_grouped(xg) - yg) ** 2))
+@dataclass
+class _Params:
+    """The weights as the moment form uses them: A1 = [W1; b1] (G, n_in + 1, H), W2, b2,
+    as views of one flat float64 vector (so Adam updates one vector)."""
+
+    flat: np.ndarray
+    a1: np.ndarray
+    w2: np.ndarray
+    b2: np.ndarray
+
+    @classmethod
+    def like(cls, model: InverseMap, flat: np.ndarray | None = None) -> _Params:
+        g, n_in, h = model.w1.shape
+        n_out = model.w2.shape[2]
+        sizes = [g * (n_in + 1) * h, g * h * n_out, g * n_out]
+        flat = np.zeros(sum(sizes)) if flat is None else flat
+        a1, w2, b2 = np.split(flat, np.cumsum(sizes)[:-1])
+        return cls(flat, a1.reshape(g, n_in + 1, h), w2.reshape(g, h, n_out),
+                   b2.reshape(g, n_out))
+
+    @classmethod
+    def of(cls, model: InverseMap) -> _Params:
+        p = cls.like(model)
+        n_in = model.w1.shape[1]
+        p.a1[:, :n_in] = model.w1.detach().numpy()
+        p.a1[:, n_in] = model.b1.detach().numpy()
+        p.w2[...] = model.w2.detach().numpy()
+        p.b2[...] = model.b2.detach().numpy()
+        return p
+
+    def rounded(self, model: InverseMap) -> _Params:
+        """The float32 weights these would be saved as (in float64 arithmetic)."""
+        return _Params.like(model, self.flat.astype(np.float32).astype(np.float64))
+
+    def to_model_layout(self, model: InverseMap, vec: np.ndarray | None = None) -> np.ndarray:
+        """This layout's vector (default: the weights) in ``model.flat``'s order, float32."""
+        src = _Params.like(model, self.flat if vec is None else vec)
+        n_in = model.w1.shape[1]
+        return np.concatenate([src.a1[:, :n_in].ravel(), src.a1[:, n_in].ravel(),
+                               src.w2.ravel(), src.b2.ravel()]).astype(np.float32)
+
+    def from_model_layout(self, model: InverseMap, vec: torch.Tensor) -> np.ndarray:
+        """A vector in ``model.flat``'s order (e.g. an Adam moment) in this layout."""
+        sizes = [model.w1.numel(), model.b1.numel(), model.w2.numel(), model.b2.numel()]
+        w1, b1, w2, b2 = np.split(vec.numpy().astype(np.float64), np.cumsum(sizes)[:-1])
+        out = _Params.like(model)
+        n_in = model.w1.shape[1]
+        out.a1[:, :n_in] = w1.reshape(model.w1.shape)
+        out.a1[:, n_in] = b1.reshape(model.b1.shape)
+        out.w2[...] = w2.reshape(model.w2.shape)
+        out.b2[...] = b2.reshape(model.b2.shape)
+        return out.flat
+
+
+def _moment_sse_and_grads(p: _Params, S: np.ndarray, yy: float, n_in: int,
+                          grad: _Params | None = None) -> float:
+    """Sum of squared errors of a batch from its second moments; optionally the gradient of
+    its MSE, written into ``grad``.
+
+    Because both layers are linear, the prediction is [x, 1] A with A = A1 W2 + [0; b2] and
+    A1 = [W1; b1], so the batch enters the loss only through its moments
+    S = [x, 1, y]^T [x, 1, y] (per group, inputs scaled):
+    SSE = <A, Sxx A> - 2 <A, Sxy> + sum y^2, and with the residual correlation
+    C = Sxx A - Sxy: dA1 = C W2^T, dW2 = A1^T C, db2 = C's last row. This is the gradient
+    autograd gives through the two layers, at a cost independent of the batch size: the
+    batch itself is touched once, by the Gram product. S: (G, m, m) float64.
+    """
+    a = n_in + 1
+    A = p.a1 @ p.w2  # (G, a, n_out)
+    A[:, n_in] += p.b2
+    Sxy = S[:, :a, a:]
+    SA = S[:, :a, :a] @ A
+    C = SA - Sxy
+    sse = float(np.vdot(A, C - Sxy)) + yy
+    if grad is not None:
+        C *= 2.0 / (S[0, n_in, n_in] * A.shape[0] * A.shape[2])  # batch size x all outputs
+        np.matmul(C, p.w2.transpose(0, 2, 1), out=grad.a1)
+        np.matmul(p.a1.transpose(0, 2, 1), C, out=grad.w2)
+        grad.b2[...] = C[:, n_in]
+    return max(sse, 0.0)  # rounding can take an exact fit a hair below zero
 
 
 def train(
@@ -292,74 +368,123 @@ def train(
     params: TrainParams,
     seed: int,
 ) -> TrainResult:
-    """Fit ``model`` in place to Y (N, 12) from X (N, 28), continuing from its current state.
+    """Fit ``model`` in place to Y (N, 12) from X (N, 28); see ``train_rows``."""
+    X, Y = np.asarray(X), np.asarray(Y)
+    if X.shape[0] != Y.shape[0]:
+        raise ValueError(f"X and Y differ in length: {X.shape[0]} vs {Y.shape[0]}")
+    if not (np.all(np.isfinite(X)) and np.all(np.isfinite(Y))):
+        raise ValueError("X and Y must be finite")
+    return train_rows(model, sample_rows(X, Y), epochs, params, seed)
+
+
+def train_rows(
+    model: InverseMap,
+    rows: torch.Tensor,
+    epochs: int,
+    params: TrainParams,
+    seed: int,
+) -> TrainResult:
+    """Fit ``model`` in place to samples given as ``sample_rows``, continuing from its state.
 
     Adam (state kept on ``model.adam``) on the MSE over all activations; a seeded random
     ``val_fraction`` split; seeded shuffled minibatches; early stopping after ``patience``
     epochs without a strictly lower validation loss. At the end the weights and the Adam
     state of the best-validation epoch are restored; the starting weights count as a
     candidate, so a warm-started call never leaves the map worse on its validation split.
-    Tensors are built once; each minibatch is one row gather through a permutation.
+
+    Each minibatch is gathered once and reduced to its (41, 41) Gram matrix, from which the
+    loss and the exact gradient follow (``_moment_sse_and_grads``); the validation split is
+    reduced once per call, so each epoch's validation loss costs no pass over the data.
+    Weights and Adam moments are float32 (as checkpointed); the update arithmetic is float64.
     """
     if isinstance(epochs, bool) or not isinstance(epochs, int) or epochs < 0:
         raise ValueError(f"epochs must be a non-negative int, got {epochs!r}")
-    X, Y = np.asarray(X), np.asarray(Y)
-    if X.shape[0] != Y.shape[0]:
-        raise ValueError(f"X and Y differ in length: {X.shape[0]} vs {Y.shape[0]}")
-    if not (np.all(np.isfinite(X)) and np.all(np.isfinite(Y))):
-        raise ValueError("X and Y must be finite")
-    n = X.shape[0]
+    if rows.ndim != 2 or rows.shape[1] != N_ROW or rows.dtype != torch.float32:
+        raise ValueError(f"rows must be float32 of shape (N, {N_ROW}) (see sample_rows), got "
+                         f"{rows.dtype} {tuple(rows.shape)}")
+    n = rows.shape[0]
     n_val = int(round(params.val_fraction * n))
     n_train = n - n_val
     if n_val < 1 or n_train < 1:
         raise ValueError(f"{n} samples are too few for val_fraction {params.val_fraction}")
-    # One row per sample: the groups' scaled inputs, then the targets in group order.
-    rows = torch.cat([model.scaled_rows(X), model.grouped_targets(Y)], dim=1)
-    k = rows.shape[1] - N_MUSCLES
-
-    def split(r: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        return model.group_view(r[:, :k]), model.group_view(r[:, k:])
-
+    mom = _Moments.of(model)
     gen = torch.Generator().manual_seed(int(seed))
     perm = torch.randperm(n, generator=gen)
-    xv, yv = split(rows.index_select(0, perm[:n_val]))
-    train_rows = rows.index_select(0, perm[n_val:])
-    del rows
+    val = rows.index_select(0, perm[:n_val]).double()
+    S_val, yy_val = mom.blocks((val.T @ val).numpy().ravel())
+    del val
+    if not (np.all(np.isfinite(S_val)) and math.isfinite(yy_val)):
+        raise ValueError("training samples are not finite")
+    train_idx = perm[n_val:]
 
     if model.adam is None:
         model.adam = AdamState.zeros(model.flat.numel())
-    flat, grad, lr = model.flat, model.flat_grad, params.lr
-    buf = torch.empty_like(flat)
+    beta1, beta2 = ADAM_BETAS
+    lr = params.lr
+    p = _Params.of(model)
+    theta = p.flat
+    m = p.from_model_layout(model, model.adam.exp_avg)
+    v = p.from_model_layout(model, model.adam.exp_avg_sq)
+    step = model.adam.step
+    grad = _Params.like(model)
+    g = grad.flat
+    denom = np.empty_like(theta)
+
+    def val_loss() -> float:
+        """On the float32 weights that would be kept, so every reported loss is reproducible."""
+        return _moment_sse_and_grads(p.rounded(model), S_val, yy_val, mom.n_in) / (
+            n_val * N_MUSCLES)
+
+    def keep() -> tuple:
+        return (p.to_model_layout(model), p.to_model_layout(model, m),
+                p.to_model_layout(model, v), step)
 
     result = TrainResult()
-    best = result.initial_val_loss = _mse(model, xv, yv)
-    best_flat, best_adam = flat.clone(), model.adam.clone()
+    best = result.initial_val_loss = val_loss()
+    kept = keep()
     bs = params.batch_size
+    starts = range(0, n_train, bs)
+    buf = torch.empty((min(bs, n_train), N_ROW), dtype=torch.float32)
+    batches = [buf[: min(bs, n_train - s)] for s in starts]
+    batches_t = [b.T for b in batches]
+    gram = torch.empty((N_ROW, N_ROW), dtype=torch.float32)
+    gram_flat = gram.numpy().reshape(-1)
     stale = 0
-    # Each epoch gathers the shuffled training rows into one fixed buffer (a sequential
-    # gather is far cheaper than many small random ones), so the minibatch views are made once.
-    epoch_rows = torch.empty_like(train_rows)
-    batches = [split(epoch_rows[s : s + bs]) for s in range(0, n_train, bs)]
     for epoch in range(1, epochs + 1):
-        order = torch.randperm(n_train, generator=gen)
-        torch.index_select(train_rows, 0, order, out=epoch_rows)
-        total = torch.zeros((), dtype=torch.float64)
-        for xb, yb in batches:
-            total += _sse_and_grads(model, xb, yb)
-            _adam_step(flat, grad, model.adam, lr, buf)
-        val = _mse(model, xv, yv)
-        result.train_loss.append(float(total) / (n_train * N_MUSCLES))
-        result.val_loss.append(val)
+        order = train_idx.index_select(0, torch.randperm(n_train, generator=gen))
+        total = 0.0
+        for s, xb, xb_t in zip(starts, batches, batches_t, strict=True):
+            torch.index_select(rows, 0, order[s : s + bs], out=xb)
+            torch.mm(xb_t, xb, out=gram)
+            S, yy = mom.blocks(gram_flat)
+            sse = _moment_sse_and_grads(p, S, yy, mom.n_in, grad)
+            if not math.isfinite(sse):
+                raise ValueError("training samples are not finite")
+            total += sse
+            # Adam (Kingma & Ba 2015; torch.optim.Adam's formula, no weight decay)
+            step += 1
+            m *= beta1
+            m += (1 - beta1) * g
+            v *= beta2
+            v += (1 - beta2) * (g * g)
+            np.sqrt(v, out=denom)
+            denom *= 1.0 / math.sqrt(1 - beta2**step)
+            denom += ADAM_EPS
+            theta -= (lr / (1 - beta1**step)) * (m / denom)
+        loss = val_loss()
+        result.train_loss.append(total / (n_train * N_MUSCLES))
+        result.val_loss.append(loss)
         result.epochs_run = epoch
-        if val < best:
-            best, stale, result.best_epoch = val, 0, epoch
-            best_flat, best_adam = flat.clone(), model.adam.clone()
+        if loss < best:
+            best, stale, result.best_epoch = loss, 0, epoch
+            kept = keep()
         else:
             stale += 1
             if stale >= params.patience:
                 break
-    flat.copy_(best_flat)
-    model.adam = best_adam
+    flat32, m32, v32, step = kept
+    model.flat.copy_(torch.from_numpy(flat32))
+    model.adam = AdamState(step, torch.from_numpy(m32), torch.from_numpy(v32))
     result.best_val_loss = best
     return result
 

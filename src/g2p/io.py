@@ -96,7 +96,9 @@ def read_parquet(path: str | Path) -> pl.DataFrame:
     if not path.is_file():
         raise FileNotFoundError(f"dataset {path} does not exist")
     try:
-        return pl.from_arrow(pq.read_table(path))
+        # ParquetFile, not read_table: read_table imports pyarrow.dataset (half a second per
+        # job, for nothing here: each dataset is one file).
+        return pl.from_arrow(pq.ParquetFile(path).read())
     except (pa.ArrowException, OSError, ValueError) as e:
         raise ValueError(f"dataset {path} is unreadable (truncated or corrupted?): {e}") from e
 

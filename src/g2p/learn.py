@@ -15,9 +15,10 @@ for the backward test; the net's initial weights on (seed, curriculum, task, con
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
+import torch
 
 from g2p import body as body_mod
 from g2p import inverse_map as im
@@ -34,20 +35,33 @@ class Timing:
     train_s: float = 0.0
 
 
-@dataclass
 class Dataset:
-    """All (input, activation) samples gathered so far, appended in place."""
+    """All samples gathered so far, as training rows (``inverse_map.sample_rows``).
 
-    X: list[np.ndarray] = field(default_factory=list)
-    Y: list[np.ndarray] = field(default_factory=list)
+    Rows are appended in place into a buffer that doubles when full, so each retraining
+    reads a view of all data so far instead of re-concatenating it.
+    """
+
+    def __init__(self) -> None:
+        self._rows = torch.empty((0, im.N_ROW), dtype=torch.float32)
+        self.n = 0
 
     def add(self, trial: Trial) -> None:
-        x, y = samples(trial)
-        self.X.append(x)
-        self.Y.append(y)
+        X, Y = samples(trial)
+        if not (np.all(np.isfinite(X)) and np.all(np.isfinite(Y))):
+            raise ValueError("a trial's samples are not finite")
+        new = im.sample_rows(X, Y)
+        if self.n + len(new) > len(self._rows):
+            grown = torch.empty((max(2 * len(self._rows), self.n + len(new)), im.N_ROW),
+                                dtype=torch.float32)
+            grown[: self.n] = self._rows[: self.n]
+            self._rows = grown
+        self._rows[self.n : self.n + len(new)] = new
+        self.n += len(new)
 
-    def arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        return np.concatenate(self.X), np.concatenate(self.Y)
+    @property
+    def rows(self) -> torch.Tensor:
+        return self._rows[: self.n]
 
 
 def samples(trial: Trial) -> tuple[np.ndarray, np.ndarray]:
@@ -119,9 +133,8 @@ def learn_case(cfg: dict, model: im.InverseMap, data: Dataset, conf: Configurati
 
     def train(epochs: int, tag: int) -> None:
         t0 = time.perf_counter()
-        X, Y = data.arrays()
-        im.train(model, X, Y, epochs, params, seed=int(rng(seed, "train", case, tag)
-                                                       .integers(2**31)))
+        im.train_rows(model, data.rows, epochs, params,
+                      seed=int(rng(seed, "train", case, tag).integers(2**31)))
         timing.train_s += time.perf_counter() - t0
 
     if stage > 0:
