@@ -124,3 +124,27 @@ def test_exported_map_of_another_run_is_refused(tmp_path):
     path.write_bytes(path.read_bytes()[:40])
     with pytest.raises(ValueError, match="affine.npz"):
         load_affine(path, {})
+
+
+@pytest.mark.parametrize("case", ["air", "floor"])
+def test_open_loop_attempt_equals_the_closed_loop(short_cfg, case):
+    """Without feedback and touch an attempt runs open loop: the same trial, bitwise, as
+    stepping the same affine controller in the Python loop."""
+    from g2p import body as body_mod
+    from g2p.controller import AffineController
+    from g2p.sim import run_closed_loop
+
+    W = np.random.default_rng(0).normal(0, 0.05, (12, 28))
+    b = np.full(12, 0.4)  # some activations leave [0, 1]: both paths must clamp alike
+    b[:3] = [1.3, -0.2, 0.5]
+    conf = Configuration(feedback=False, tactile=False, ann="multi")
+    target = perform.task_trajectory(short_cfg, "cyclical", case, 0, backward=False,
+                                     dt=0.0025)
+    fast = perform.attempt(short_cfg, W, b, conf, case, target, "test")
+    body = body_mod.load_case(short_cfg, case)
+    ctl = AffineController(W, b, target.q, target.dq, target.ddq, body.dt, False,
+                           (0.0, 0.0, 0.0), False)
+    slow = run_closed_loop(body, ctl.step, len(target))
+    for name in ("time", "q", "dq", "ddq", "touch", "act", "torso_z"):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name), err_msg=name)
+    assert fast.act.max() == 1.0 and fast.act.min() == 0.0

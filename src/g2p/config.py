@@ -14,7 +14,6 @@ import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
-import jsonschema
 import numpy as np
 import yaml
 
@@ -62,12 +61,14 @@ def load_schema() -> dict:
     return yaml.safe_load(SCHEMA_PATH.read_text())
 
 
-def _path(err: jsonschema.ValidationError) -> str:
+def _path(err) -> str:  # a jsonschema.ValidationError
     return ".".join(str(p) for p in err.absolute_path) or "<top level>"
 
 
 def validate(cfg: dict) -> dict:
     """Check ``cfg`` against the schema and its cross-references; return it unchanged."""
+    import jsonschema  # here, not at the top: jobs get a validated config and skip it
+
     validator = jsonschema.Draft202012Validator(load_schema())
     errors = sorted(validator.iter_errors(cfg), key=lambda e: list(e.absolute_path))
     if errors:

@@ -14,7 +14,7 @@ from g2p import body as body_mod
 from g2p.config import Configuration, rng
 from g2p.controller import AffineController
 from g2p.metrics import rmse
-from g2p.sim import SimulationError, Trial, run_closed_loop
+from g2p.sim import SimulationError, Trial, run_closed_loop, run_open_loop
 from g2p.tasks import Desired, desired
 
 
@@ -46,12 +46,19 @@ def task_trajectory(cfg: dict, task: str, case: str, seed: int, backward: bool,
 
 def attempt(cfg: dict, W: np.ndarray, b: np.ndarray, conf: Configuration, case: str,
             target: Desired, label: str) -> Trial:
-    """Run the task once in closed loop with the affine map ``act = W x + b``."""
+    """Run the task once with the affine map ``act = W x + b``.
+
+    Without feedback and touch the map sees only the desired kinematics, so the activations
+    are known before the trial: it runs open loop, in MuJoCo's C loop (same physics, same
+    record: MuJoCo clamps the controls to [0, 1] either way).
+    """
     body = body_mod.load_case(cfg, case)
     fb = cfg["feedback"]
     ctl = AffineController(W, b, target.q, target.dq, target.ddq, body.dt, conf.feedback,
                            (fb["kp"], fb["ki"], fb["kd"]), conf.tactile)
     try:
+        if not (conf.feedback or conf.tactile):
+            return run_open_loop(body, np.clip(ctl.feedforward, 0.0, 1.0), what=label)
         return run_closed_loop(body, ctl.step, len(target), what=label)
     except SimulationError as e:
         raise DivergedError(str(e)) from e
