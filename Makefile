@@ -13,6 +13,7 @@ $(STAMP): pyproject.toml
 	python3 -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test]'
+	$(PY) -m compileall -q src   # bytecode for the library, read by every job
 	touch $(STAMP)
 
 study: $(STAMP)

@@ -98,12 +98,13 @@ def smk(cwd: Path, *args: str, timeout: float = SHORT_TIMEOUT,
 
 
 def copy_workflow(dest: Path) -> Path:
-    """A fresh copy of the workflow (Snakefile, workflow/, config/), without results."""
+    """A fresh copy of the workflow (Snakefile, workflow/, config/, profiles/), no results."""
     dest.mkdir(parents=True, exist_ok=True)
     shutil.copy2(ROOT / "Snakefile", dest / "Snakefile")
     ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
     shutil.copytree(ROOT / "workflow", dest / "workflow", ignore=ignore)
     shutil.copytree(ROOT / "config", dest / "config", ignore=ignore)
+    shutil.copytree(ROOT / "profiles", dest / "profiles", ignore=ignore)
     return dest
 
 
