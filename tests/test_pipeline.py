@@ -428,18 +428,16 @@ def test_kill_and_resume_matches_uninterrupted_run(tiny_ref, tmp_path):
     assert plain.returncode != 0, f"a plain rerun after SIGKILL ran\n{_describe(plain)}"
     assert "--unlock" in plain_out or "IncompleteFilesException" in plain_out, _describe(plain)
     smk(work, "--unlock", *TINY)
-    # A dry run (which takes no lock) shows whether --rerun-incomplete is needed this time.
+    # The workflow profile sets --rerun-incomplete: after unlocking, the same command resumes
+    # (a dry run, which takes no lock, already plans it).
     probe = smk(work, "-n", *TINY, check=False)
-    needed = "IncompleteFilesException" in probe.stdout + probe.stderr
-    print(f"after the kill, --rerun-incomplete was {'needed' if needed else 'not needed'}")
-    if not needed:
-        assert probe.returncode == 0, _describe(probe)
+    assert probe.returncode == 0, _describe(probe)
     # What a writer killed mid-write leaves behind; rewriting its file must remove it.
     stale = final.parent / f".{final.name}.killed.tmp"
     stale.parent.mkdir(parents=True, exist_ok=True)
     stale.write_bytes(b"half a file")
 
-    smk(work, *CORES, "--rerun-incomplete", *TINY, timeout=TINY_TIMEOUT)
+    smk(work, *CORES, *TINY, timeout=TINY_TIMEOUT)
 
     got, ref = tables(work), tables(tiny_ref)
     for t in TABLES:

@@ -3,3 +3,6 @@
 # every ready job each time a job ends (about a quarter of a core in the full study, 1,215
 # jobs) and gains nothing here, where no rule has temporary files to schedule around.
 scheduler: greedy
+# After a crash or a kill, the jobs that were in flight are redone without asking (their
+# outputs were never registered as complete); finished jobs are kept.
+rerun-incomplete: true
