@@ -3,10 +3,6 @@
 # every ready job each time a job ends (about a quarter of a core in the full study, 1,215
 # jobs) and gains nothing here, where no rule has temporary files to schedule around.
 scheduler: greedy
-# At each round Snakemake also stats the inputs of every job it considers (thousands of
-# stats and new threads a second with 500 ready learn jobs: a fifth of a core); a random
-# sample of 10 ready jobs is plenty to keep 2 cores busy, and no rule has priorities.
-scheduler-subsample: 10
 # After a crash or a kill, the jobs that were in flight are redone without asking (their
 # outputs were never registered as complete); finished jobs are kept.
 rerun-incomplete: true
