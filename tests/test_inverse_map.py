@@ -175,7 +175,7 @@ def test_moment_gradient_matches_autograd():
         rows = im.sample_rows(X, Y)
         mom = im._Moments.of(model)
         S, yy = mom.blocks((rows.T @ rows).numpy().ravel())  # float32 Gram, as in training
-        p, grad = im._Params.of(model), im._Params.like(model)
+        p, grad = im._Params.from_model_layout(model, model.flat.detach()), im._Params.like(model)
         sse = im._moment_sse_and_grads(p, S, yy, mom.n_in, grad)
 
         xb = model.group_view(model.scaled_rows(X))
@@ -190,7 +190,9 @@ def test_moment_gradient_matches_autograd():
             np.testing.assert_allclose(got, want, rtol=1e-4, atol=1e-6)
         # The moment layout maps back onto the model's flat vector exactly.
         np.testing.assert_array_equal(p.to_model_layout(model), model.flat.numpy())
-        np.testing.assert_array_equal(p.from_model_layout(model, model.flat), p.flat)
+        np.testing.assert_array_equal(
+            im._Params.from_model_layout(model, model.flat.detach()).a1[:, :n_in],
+            model.w1.detach().numpy())
 
 
 def test_training_equals_minibatch_adam_with_autograd():

@@ -298,16 +298,6 @@ class _Params:
         return cls(flat, a1.reshape(g, n_in + 1, h), w2.reshape(g, h, n_out),
                    b2.reshape(g, n_out))
 
-    @classmethod
-    def of(cls, model: InverseMap) -> _Params:
-        p = cls.like(model)
-        n_in = model.w1.shape[1]
-        p.a1[:, :n_in] = model.w1.detach().numpy()
-        p.a1[:, n_in] = model.b1.detach().numpy()
-        p.w2[...] = model.w2.detach().numpy()
-        p.b2[...] = model.b2.detach().numpy()
-        return p
-
     def rounded(self, model: InverseMap) -> _Params:
         """The float32 weights these would be saved as (in float64 arithmetic)."""
         return _Params.like(model, self.flat.astype(np.float32).astype(np.float64))
@@ -319,17 +309,18 @@ class _Params:
         return np.concatenate([src.a1[:, :n_in].ravel(), src.a1[:, n_in].ravel(),
                                src.w2.ravel(), src.b2.ravel()]).astype(np.float32)
 
-    def from_model_layout(self, model: InverseMap, vec: torch.Tensor) -> np.ndarray:
-        """A vector in ``model.flat``'s order (e.g. an Adam moment) in this layout."""
+    @classmethod
+    def from_model_layout(cls, model: InverseMap, vec: torch.Tensor) -> _Params:
+        """A vector in ``model.flat``'s order (the weights, an Adam moment) in this layout."""
         sizes = [model.w1.numel(), model.b1.numel(), model.w2.numel(), model.b2.numel()]
         w1, b1, w2, b2 = np.split(vec.numpy().astype(np.float64), np.cumsum(sizes)[:-1])
-        out = _Params.like(model)
+        out = cls.like(model)
         n_in = model.w1.shape[1]
         out.a1[:, :n_in] = w1.reshape(model.w1.shape)
         out.a1[:, n_in] = b1.reshape(model.b1.shape)
         out.w2[...] = w2.reshape(model.w2.shape)
         out.b2[...] = b2.reshape(model.b2.shape)
-        return out.flat
+        return out
 
 
 def _moment_sse_and_grads(p: _Params, S: np.ndarray, yy: float, n_in: int,
@@ -370,8 +361,6 @@ def train(
 ) -> TrainResult:
     """Fit ``model`` in place to Y (N, 12) from X (N, 28); see ``train_rows``."""
     X, Y = np.asarray(X), np.asarray(Y)
-    if X.shape[0] != Y.shape[0]:
-        raise ValueError(f"X and Y differ in length: {X.shape[0]} vs {Y.shape[0]}")
     if not (np.all(np.isfinite(X)) and np.all(np.isfinite(Y))):
         raise ValueError("X and Y must be finite")
     return train_rows(model, sample_rows(X, Y), epochs, params, seed)
@@ -421,10 +410,10 @@ def train_rows(
         model.adam = AdamState.zeros(model.flat.numel())
     beta1, beta2 = ADAM_BETAS
     lr = params.lr
-    p = _Params.of(model)
+    p = _Params.from_model_layout(model, model.flat.detach())
     theta = p.flat
-    m = p.from_model_layout(model, model.adam.exp_avg)
-    v = p.from_model_layout(model, model.adam.exp_avg_sq)
+    m = _Params.from_model_layout(model, model.adam.exp_avg).flat
+    v = _Params.from_model_layout(model, model.adam.exp_avg_sq).flat
     step = model.adam.step
     grad = _Params.like(model)
     g = grad.flat
