@@ -16,10 +16,10 @@ include: "workflow/rules/report.smk"
 
 rule all:
     input:
-        "results/tables/forward.parquet",
-        "results/tables/backward.parquet",
-        "results/tables/anova.parquet",
-        "results/figures",
-        "results/summary.md",
-        "results/audit/body.parquet",
+        results("tables/forward.parquet"),
+        results("tables/backward.parquet"),
+        results("tables/anova.parquet"),
+        results("figures"),
+        results("summary.md"),
+        results("audit/body.parquet"),
     default_target: True

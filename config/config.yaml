@@ -1,5 +1,10 @@
 # The full study (STUDY.md). Every number of the study lives here, not in code.
-# Override any key with `snakemake --config key=value` or an extra `--configfile`.
+# Override numbers with an extra `--configfile my.yaml` (later files win); `--config key=value`
+# passes values inside lists and mappings as strings, which the schema rejects (README).
+
+# Every output of this config (datasets, checkpoints, tables, figures, logs) lives under this
+# folder, so presets with their own root (config/wide.yaml: results/wide) never overwrite it.
+results_root: results
 
 body:
   timestep: 0.0025          # s (paper)
@@ -61,19 +66,22 @@ cases:
   light: {fixed: false, floor: true,  load_density: 1000}
   heavy: {fixed: false, floor: true,  load_density: 2000}
 
-# Tasks (STUDY.md section 3); the joint ranges are the published ones.
+# Tasks (STUDY.md section 3, corrected): the authors' final task box (their results
+# cur4_xmlVer11_TD_V4, from which the paper's figures and its 4-degree headline come), both
+# tasks. It lies inside the body's joint ranges: the joint stops do not do the tracking.
+# The wider box of their earlier code is the preset config/wide.yaml.
 task:
   cyclical:
     duration_s: 10.0
     frequency_hz: 1.5
     phase_rad: 1.5707963267948966   # shin lags thigh by pi/2
-    thigh_range: [-0.8, 0.6]
-    shin_range: [-1.0, 0.8]
+    thigh_range: [-0.8, -0.3]       # rad (authors' final box)
+    shin_range: [0.0, 0.45]         # rad
   p2p:
     duration_s: 10.0
     n_targets: 10                   # each held duration_s / n_targets
-    thigh_range: [-0.8, 0.6]
-    shin_range: [-1.0, 0.8]
+    thigh_range: [-0.8, -0.3]
+    shin_range: [0.0, 0.45]
     smoothing_s: 0.05               # moving-average window before differentiating
 
 # Motor babbling (STUDY.md section 4)
@@ -100,7 +108,7 @@ feedback:
   kd: 0.05
 
 learn:
-  refinements: 10                   # per case
+  refinements: 6                    # per case (the authors' final runs)
   scaling_case: floor               # input spread measured on a babbling in this case
   error_window: 0.5                 # RMSE over the last half of each trial
 
@@ -134,3 +142,11 @@ audit:
   grid: 8
   limit_margin: 0.05
   seed: 0
+
+# What the paper's authors reported on this task box (STUDY.md section 3): the median backward
+# error (degrees, 64 runs, E2H) of the best configuration, which the summary sets beside ours.
+# null in a preset whose task the authors did not report (config/wide.yaml).
+paper:
+  authors_median_deg:
+    cyclical: {air: 3.0, floor: 3.5, light: 3.6, heavy: 3.7}
+    p2p: {air: 4.7, floor: 4.9, light: 5.1, heavy: 5.0}

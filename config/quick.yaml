@@ -1,6 +1,7 @@
 # Quick preset: every stage and every configuration the paper's four comparisons (and the
 # hybrid comparison) need, on a reduced grid. Run with
 #   snakemake --cores 2 --configfile config/config.yaml config/quick.yaml
+results_root: results/quick                      # its own folder, beside the default study
 babble:
   duration_s: 20.0
 learn:

@@ -257,3 +257,57 @@ def test_config_hash_stable_and_sensitive(cfg):
     assert config_hash(changed) != h
     assert config_hash({"a": 1}) != config_hash({"a": 1.5})
     assert config_hash([1, 2]) != config_hash([2, 1])
+
+
+@pytest.mark.parametrize(("task", "joint", "box"), [
+    ("cyclical", "thigh_range", "below"),
+    ("cyclical", "shin_range", "above"),
+    ("p2p", "thigh_range", "above"),
+    ("p2p", "shin_range", "below"),
+])
+def test_task_box_outside_joint_range(fresh_cfg, task, joint, box):
+    jlo, jhi = fresh_cfg["body"]["leg"][joint]
+    fresh_cfg["task"][task][joint] = [jlo - 0.01, jhi - 0.1] if box == "below" else [
+        jlo + 0.1, jhi + 0.01]
+    msg = _raises(fresh_cfg, f"task.{task}.{joint}", f"body.leg.{joint}")
+    assert str(jlo) in msg and str(jhi) in msg, msg
+
+
+def test_task_box_equal_to_joint_range_allowed(fresh_cfg):
+    for task in ("cyclical", "p2p"):
+        for joint in ("thigh_range", "shin_range"):
+            fresh_cfg["task"][task][joint] = list(fresh_cfg["body"]["leg"][joint])
+    validate(fresh_cfg)
+
+
+@pytest.mark.parametrize("box", [[-0.3, -0.3], [-0.3, -0.8]], ids=["empty", "reversed"])
+def test_task_box_empty(fresh_cfg, box):
+    fresh_cfg["task"]["p2p"]["thigh_range"] = box
+    _raises(fresh_cfg, "task.p2p.thigh_range")
+
+
+@pytest.mark.parametrize("root", ["", "results/", "my results", "a/../b b"])
+def test_bad_results_root(fresh_cfg, root):
+    fresh_cfg["results_root"] = root
+    _raises(fresh_cfg, "results_root")
+
+
+def test_presets_validate_under_their_own_results_roots(config_path):
+    presets = ["quick", "tiny", "wide"]
+    roots = {"default": load(config_path)["results_root"]}
+    for name in presets:
+        roots[name] = load(config_path, config_path.with_name(f"{name}.yaml"))["results_root"]
+    assert len(set(roots.values())) == len(roots), f"presets share a results root: {roots}"
+    wide = load(config_path, config_path.with_name("wide.yaml"))
+    default = load(config_path)
+    # the wide preset changes the task box only (same body, same protocol)
+    assert wide["body"] == default["body"] and wide["learn"] == default["learn"]
+    assert wide["task"] != default["task"]
+
+
+def test_design_files_validate(config_path):
+    design = config_path.parent / "design"
+    files = sorted(design.rglob("*.yaml"))
+    assert files, "no design candidate files"
+    for f in files:
+        load(config_path, f)

@@ -344,3 +344,38 @@ def test_mismatched_metadata_raises(tmp_path):
     with pytest.raises(ValueError, match="JSON"):
         save_checkpoint(InverseMap(spec("single", False), np.ones(N_IN), seed=0), path,
                         {"bad": object()})
+
+
+@pytest.mark.parametrize("ann,tactile", ARCHS)
+def test_least_squares_reference_recovers_affine_map(ann, tactile):
+    s = spec(ann, tactile)
+    X = random_inputs(4000, seed=11)
+    Y, Ac = linear_plant(s, X, seed=12)
+    noise = np.random.default_rng(13).normal(scale=1e-3, size=Y.shape)
+    rows = im.sample_rows(X.astype(np.float32), (Y + noise).astype(np.float32))
+    W, b = im.least_squares_affine(rows, s)
+    spread = input_scale(X)
+    np.testing.assert_allclose(W * spread, Ac[:, :-1] * spread, atol=2e-3)
+    np.testing.assert_allclose(X.mean(0) @ W.T + b, X.mean(0) @ Ac[:, :-1].T + Ac[:, -1],
+                               atol=2e-3)
+    assert not W[~visible_mask(s)].any(), "the reference uses inputs its nets cannot see"
+
+
+def test_least_squares_reference_beats_any_map_of_the_structure():
+    # on data no affine map fits, the reference's squared error is the minimum: a trained net
+    # (same inputs and legs) cannot be below it on its own training rows
+    s = spec("multi", True)
+    X = random_inputs(3000, seed=21)
+    Y = np.tanh(X[:, :12] @ np.random.default_rng(22).normal(size=(12, N_MUSCLES)))
+    rows = im.sample_rows(X.astype(np.float32), Y.astype(np.float32))
+    W, b = im.least_squares_affine(rows, s)
+    model = InverseMap(s, input_scale(X), seed=23)
+    train(model, X, Y, epochs=60, params=params(), seed=24)
+    Wn, bn = to_affine(model)
+    sse_ref = np.sum((X @ W.T + b - Y) ** 2)
+    assert sse_ref <= np.sum((X @ Wn.T + bn - Y) ** 2)
+    constant = np.zeros_like(X)  # a constant input column (touch in air) gets weight 0
+    rows0 = im.sample_rows(np.hstack([X[:, :24], constant[:, 24:]]).astype(np.float32),
+                           Y.astype(np.float32))
+    W0, _ = im.least_squares_affine(rows0, s)
+    assert np.all(np.isfinite(W0)) and not W0[:, 24:].any()

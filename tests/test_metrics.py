@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from g2p.audit import free_postures, grid_coverage
-from g2p.metrics import rmse
+from g2p.metrics import rmse, rmse_rel
 
 THIGH = (-0.8, 0.6)
 SHIN = (-1.0, 0.8)
@@ -117,3 +117,25 @@ def test_free_postures(bodies):
     q = np.array([np.zeros(8), lo, hi, lo + 0.1, np.where(np.arange(8) == 3, hi - 0.01, 0.0)])
     np.testing.assert_array_equal(free_postures(q, b, 0.05), [True, False, False, True, False])
     np.testing.assert_array_equal(free_postures(q, b, 0.2), [True, False, False, False, False])
+
+
+@pytest.mark.parametrize("offset", [0.02, -0.05])
+def test_rmse_rel_of_offset_sinusoid(offset):
+    # q_des = c + A sin(w t) per joint (whole cycles in the window): its swing about the mean is
+    # A / sqrt(2); a constant tracking offset d gives RMSE |d|, so rmse_rel = |d| sqrt(2) / A.
+    dt, f = 0.0025, 1.5
+    t = np.arange(int(round(4 / f / dt))) * dt  # 4 cycles; the last half holds 2 whole cycles
+    amps = np.array([0.25, 0.225] * 4)
+    q_d = np.array([-0.55, 0.225] * 4) + amps * np.sin(2 * np.pi * f * t)[:, None]
+    q_m = q_d + offset
+    swing = math.sqrt(np.mean(amps**2) / 2)
+    assert rmse(q_d, q_m) == pytest.approx(abs(offset))
+    assert rmse_rel(q_d, q_m) == pytest.approx(abs(offset) / swing, rel=1e-3)
+    # the same offset on a box twice as wide counts half as much
+    q_d2 = q_d + amps * np.sin(2 * np.pi * f * t)[:, None]
+    assert rmse_rel(q_d2, q_d2 + offset) == pytest.approx(abs(offset) / (2 * swing), rel=1e-3)
+
+
+def test_rmse_rel_constant_target_is_nan():
+    q_d = np.ones((10, 8))
+    assert math.isnan(rmse_rel(q_d, q_d + 0.1))

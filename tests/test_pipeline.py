@@ -32,6 +32,9 @@ SNAKEMAKE = BIN / "snakemake" if (BIN / "snakemake").is_file() else Path(sys.exe
     "snakemake")
 QUICK = ("--configfile", "config/config.yaml", "config/quick.yaml")
 TINY = ("--configfile", "config/config.yaml", "config/tiny.yaml")
+# Each preset writes under its own results root (README, paths table).
+QUICK_ROOT = Path("results") / "quick"
+TINY_ROOT = Path("results") / "tiny"
 CORES = ("--cores", "2")
 
 # Generous limits: a hang fails the test instead of blocking the suite.
@@ -42,11 +45,12 @@ SHORT_TIMEOUT = 120
 FORWARD_SCHEMA = {
     "curriculum": pl.String, "task": pl.String, "feedback": pl.Boolean, "tactile": pl.Boolean,
     "ann": pl.String, "seed": pl.Int64, "stage": pl.Int64, "case": pl.String,
-    "refinement": pl.Int64, "rmse_rad": pl.Float64,
+    "refinement": pl.Int64, "rmse_rad": pl.Float64, "rmse_rel": pl.Float64,
 }
 BACKWARD_SCHEMA = {
     "curriculum": pl.String, "task": pl.String, "feedback": pl.Boolean, "tactile": pl.Boolean,
     "ann": pl.String, "seed": pl.Int64, "case": pl.String, "rmse_rad": pl.Float64,
+    "rmse_rel": pl.Float64, "lsq_rmse_rad": pl.Float64, "lsq_rmse_rel": pl.Float64,
 }
 PROVENANCE_KEYS = {"config_hash", "seed", "packages", "git_commit"}
 TABLES = ("forward", "backward", "anova")
@@ -114,8 +118,8 @@ def copy_run(src: Path, dest: Path) -> Path:
     return dest
 
 
-def tables(workdir: Path) -> dict[str, pl.DataFrame]:
-    return {t: pl.read_parquet(workdir / "results" / "tables" / f"{t}.parquet") for t in TABLES}
+def tables(workdir: Path, root: Path) -> dict[str, pl.DataFrame]:
+    return {t: pl.read_parquet(workdir / root / "tables" / f"{t}.parquet") for t in TABLES}
 
 
 def sort_all(df: pl.DataFrame) -> pl.DataFrame:
@@ -159,6 +163,7 @@ def study_grid(workdir: Path, *configfiles: str) -> dict:
         "cases": {c: list(cfg["curricula"][c]) for c in curricula},
         "all_cases": sorted({c for cur in curricula for c in cfg["curricula"][cur]}),
         "refinements": cfg["learn"]["refinements"],
+        "root": Path(cfg["results_root"]),
     }
 
 
@@ -168,7 +173,7 @@ def run_dirs(workdir: Path, grid: dict):
         for task in grid["tasks"]:
             for conf in grid["configurations"]:
                 for seed in grid["seeds"]:
-                    yield cur, task, conf, seed, (workdir / "results" / "runs" / cur / task
+                    yield cur, task, conf, seed, (workdir / grid["root"] / "runs" / cur / task
                                                    / conf.name / f"seed{seed}")
 
 
@@ -200,7 +205,7 @@ def tiny_ref(tmp_path_factory) -> Path:
 # --- 1. the quick preset end to end --------------------------------------------------------------
 
 def test_quick_tables_schema_and_values(quick_run, quick_grid):
-    t = tables(quick_run)
+    t = tables(quick_run, QUICK_ROOT)
     fwd, bwd = t["forward"], t["backward"]
     assert dict(fwd.schema) == FORWARD_SCHEMA, f"forward columns/dtypes: {fwd.schema}"
     assert list(fwd.columns) == list(FORWARD_SCHEMA), f"forward column order: {fwd.columns}"
@@ -212,6 +217,14 @@ def test_quick_tables_schema_and_values(quick_run, quick_grid):
         bad = df.filter(~rmse.is_finite() | (rmse <= 0))
         assert bad.is_empty(), f"{name}: non-finite or non-positive rmse_rad:\n{bad}"
         assert rmse.max() < math.pi, f"{name}: implausible rmse_rad {rmse.max()} rad"
+        # rmse_rel = rmse_rad / the desired swing, one number for the cyclical task and box:
+        swing = df.filter(pl.col("task") == "cyclical").select(
+            (pl.col("rmse_rad") / pl.col("rmse_rel")).alias("s"), "task")
+        spread = swing.group_by("task").agg((pl.col("s").max() - pl.col("s").min()).alias("d"))
+        assert (spread["d"] < 1e-9).all(), f"{name}: rmse_rel is not rmse_rad / swing: {spread}"
+    lsq = bwd["lsq_rmse_rad"]
+    assert (lsq.is_finite() & (lsq > 0)).all(), "least-squares reference missing or non-finite"
+    assert (bwd["lsq_rmse_rad"] != bwd["rmse_rad"]).all(), "reference equals G2P: not a fit"
 
     g = quick_grid
     R = g["refinements"]
@@ -249,7 +262,7 @@ def test_quick_tables_schema_and_values(quick_run, quick_grid):
 
 
 def test_quick_anova_figures_summary(quick_run):
-    res = quick_run / "results"
+    res = quick_run / QUICK_ROOT
     anova = pl.read_parquet(res / "tables" / "anova.parquet")
     assert anova.height > 0, "anova table is empty"
     figs = res / "figures"
@@ -264,7 +277,8 @@ def test_quick_anova_figures_summary(quick_run):
 
 
 def test_quick_provenance(quick_run):
-    files = sorted((quick_run / "results").rglob("*.parquet"))
+    files = sorted((quick_run / QUICK_ROOT).rglob("*.parquet"))
+    assert not (quick_run / "results" / "tables").exists(), "quick preset wrote the default root"
     assert len(files) > 10, f"too few Parquet files: {files}"
     for p in files:
         meta = read_meta(p)
@@ -290,12 +304,13 @@ def test_quick_run_dirs_and_logs(quick_run, quick_grid):
             for f in ("model.pt", "trials.parquet"):
                 if not (rdir / "stages" / s / f).is_file():
                     missing.append(rdir / "stages" / s / f)
-        log = quick_run / "logs" / "learn" / cur / task / conf.name / f"seed{seed}.log"
+        log = quick_run / QUICK_ROOT / "logs" / "learn" / cur / task / conf.name / f"seed{seed}.log"
         if not log.is_file():
             missing.append(log)
         elif "run done" not in log.read_text():
             missing.append(f"'run done' in {log}")
-        log = quick_run / "logs" / "backward" / cur / task / conf.name / f"seed{seed}.log"
+        log = (quick_run / QUICK_ROOT / "logs" / "backward" / cur / task / conf.name
+               / f"seed{seed}.log")
         if not log.is_file():
             missing.append(log)
     # every job Snakemake ran declared a log; each must exist (whatever rules the workflow has)
@@ -306,7 +321,7 @@ def test_quick_run_dirs_and_logs(quick_run, quick_grid):
     assert len(declared) == n_jobs, f"{n_jobs} jobs but {len(declared)} declared logs"
     for group in declared:
         missing += [quick_run / f for f in group.split(", ") if not (quick_run / f).is_file()]
-    logs = quick_run / "logs"
+    logs = quick_run / QUICK_ROOT / "logs"
     for seed in g["seeds"]:
         for c in g["all_cases"]:
             if not (logs / "babble" / c / f"seed{seed}.log").is_file():
@@ -359,7 +374,7 @@ def test_extra_seed_dry_run_lists_only_new_seed(quick_run, quick_grid):
     assert counts["scaling_babble"] == len(g["curricula"]), counts
     assert counts["learn"] == n_runs and counts["backward"] == n_runs, counts
     assert all(counts[r] == 1 for r in aggregate), counts
-    assert not (quick_run / "results" / "babble" / "air" / f"seed{new}.parquet").exists(), (
+    assert not (quick_run / QUICK_ROOT / "babble" / "air" / f"seed{new}.parquet").exists(), (
         "the dry run wrote outputs")
 
 
@@ -394,7 +409,7 @@ def test_kill_and_resume_matches_uninterrupted_run(tiny_ref, tmp_path):
     grid = study_grid(work, "config/config.yaml", "config/tiny.yaml")
     learn_outputs = [r[4] / "forward.parquet" for r in run_dirs(work, grid)]
     assert len(learn_outputs) >= 3, "tiny config must have several learn jobs to kill between"
-    final = work / "results" / "tables" / "forward.parquet"
+    final = work / TINY_ROOT / "tables" / "forward.parquet"
     out, err = open(tmp_path / "stdout", "w"), open(tmp_path / "stderr", "w")
     proc = subprocess.Popen([str(SNAKEMAKE), *CORES, *TINY], cwd=work, env=_env(),
                             stdout=out, stderr=err, start_new_session=True)
@@ -439,7 +454,7 @@ def test_kill_and_resume_matches_uninterrupted_run(tiny_ref, tmp_path):
 
     smk(work, *CORES, *TINY, timeout=TINY_TIMEOUT)
 
-    got, ref = tables(work), tables(tiny_ref)
+    got, ref = tables(work, TINY_ROOT), tables(tiny_ref, TINY_ROOT)
     for t in TABLES:
         assert_frames_equal(got[t], ref[t], f"{t} table after kill and resume")
     leftovers = sorted(str(p.relative_to(work)) for p in (work / "results").rglob("*.tmp"))
@@ -455,7 +470,7 @@ def test_corrupted_babbling_fails_learn_naming_file(tiny_ref, tmp_path):
     grid = study_grid(work, "config/config.yaml", "config/tiny.yaml")
     cur, task, conf, seed, rdir = next(run_dirs(work, grid))
     case = grid["cases"][cur][0]
-    bad = Path("results") / "babble" / case / f"seed{seed}.parquet"
+    bad = TINY_ROOT / "babble" / case / f"seed{seed}.parquet"
     size = (work / bad).stat().st_size
     with open(work / bad, "r+b") as f:
         f.truncate(size // 2)
@@ -463,7 +478,7 @@ def test_corrupted_babbling_fails_learn_naming_file(tiny_ref, tmp_path):
     proc = smk(work, "--cores", "1", "--forcerun", "learn", *TINY, "--", str(target),
                timeout=TINY_TIMEOUT, check=False)
     assert proc.returncode != 0, f"learn succeeded on a truncated input\n{_describe(proc)}"
-    log = work / "logs" / "learn" / cur / task / conf.name / f"seed{seed}.log"
+    log = work / TINY_ROOT / "logs" / "learn" / cur / task / conf.name / f"seed{seed}.log"
     text = (log.read_text() if log.is_file() else "") + proc.stdout + proc.stderr
     assert str(bad) in text, f"neither the log nor stderr names {bad}\n{_describe(proc)}"
     assert str(bad) in log.read_text(), f"the job log does not name {bad}"

@@ -16,6 +16,8 @@ CASES = ("air", "floor", "light", "heavy")
 CONFIGS = [
     (fb, tac, ann) for fb in (True, False) for tac in (True, False) for ann in ("single", "multi")
 ]
+SWING = 0.2  # rad: the synthetic task's RMS swing (rmse_rel = rmse_rad / SWING)
+LSQ_FACTOR = 0.8  # the synthetic least-squares reference's error, relative to G2P's
 META = {"date": "2030-01-02", "command": "snakemake all", "config_hash": "abc123", "commit": "f00d"}
 
 
@@ -36,7 +38,10 @@ def make_tables(
         for seed in range(seeds):
             for stage, case in enumerate(CASES):
                 noise = rng.normal(0, 0.02, 3)
-                bwd.append(dict(cfg, seed=seed, case=case, rmse_rad=(level + noise[0]) * DEG))
+                err = (level + noise[0]) * DEG
+                bwd.append(dict(cfg, seed=seed, case=case, rmse_rad=err, rmse_rel=err / SWING,
+                                lsq_rmse_rad=err * LSQ_FACTOR, lsq_rmse_rel=err * LSQ_FACTOR
+                                / SWING))
                 for ref in range(0 if stage else 1, 3):
                     err = (level * (1 + 0.5 / (ref + 1)) + noise[1 + ref % 2]) * DEG
                     fwd.append(
@@ -57,14 +62,39 @@ def _claim_line(text: str, number: int) -> str:
 def test_headline_table_values() -> None:
     _, backward = make_tables(best_deg=3.0, worst_deg=10.0)
     table = headline_table(backward)
-    assert table.columns == ["task", "curriculum", "config", "case", "mean_deg", "sd_deg", "n"]
+    assert table.columns == ["task", "curriculum", "config", "case", "mean_deg", "sd_deg",
+                             "median_deg", "mean_rel", "sd_rel", "median_rel", "lsq_mean_deg",
+                             "lsq_median_deg", "n"]
     assert table.height == 2 * len(CASES)
     assert table["config"].to_list() == ["best"] * 4 + ["worst"] * 4
     assert table["case"].to_list()[:4] == list(CASES)
     best = table.filter(pl.col("config") == "best")
     assert best["mean_deg"].to_list() == pytest.approx([3.0] * 4, abs=0.05)
+    assert best["median_deg"].to_list() == pytest.approx([3.0] * 4, abs=0.05)
+    assert best["mean_rel"].to_list() == pytest.approx([3.0 * DEG / SWING] * 4, rel=0.02)
+    assert best["lsq_mean_deg"].to_list() == pytest.approx([3.0 * LSQ_FACTOR] * 4, abs=0.05)
     assert (table["n"] == 6).all()
-    assert (table["sd_deg"] > 0).all()
+    assert (table["sd_deg"] > 0).all() and (table["sd_rel"] > 0).all()
+    # the median is the median, not the mean: one far-off seed moves only the mean
+    outlier = backward.with_columns(
+        pl.when((pl.col("seed") == 0) & pl.col("feedback") & pl.col("tactile")
+                & (pl.col("ann") == "multi"))
+        .then(pl.col("rmse_rad") + 30 * DEG).otherwise("rmse_rad").alias("rmse_rad"))
+    moved = headline_table(outlier).filter(pl.col("config") == "best")
+    assert moved["mean_deg"].to_list() == pytest.approx([8.0] * 4, abs=0.05)
+    assert moved["median_deg"].to_list() == pytest.approx([3.0] * 4, abs=0.05)
+
+
+def test_summary_compares_with_authors_median() -> None:
+    forward, backward = make_tables(best_deg=3.0)
+    authors = {"cyclical": {"air": 3.5, "floor": 3.5, "light": 2.5, "heavy": 3.5}}
+    text = summary_markdown(forward, backward, anova_table(forward, backward), META, authors)
+    assert "Best median below the authors' median: 3 of 4 cases" in text
+    assert "**Below the authors' median (best configuration, every case): no** — 3 of 4" in text
+    authors["cyclical"]["light"] = 3.2
+    text = summary_markdown(forward, backward, anova_table(forward, backward), META, authors)
+    assert "every case): yes** — 4 of 4" in text
+    assert "Below the authors' median" not in _summary(forward, backward)
 
 
 def test_summary_headline_yes_with_best_3_deg() -> None:
@@ -74,14 +104,14 @@ def test_summary_headline_yes_with_best_3_deg() -> None:
     assert "3.0" in text
     assert "10.0" in text  # worst
     assert "Paper's headline (best configuration below 4 deg in every case): yes**" in text
-    assert "**yes** (max 3.0" in text
+    assert "**yes** (max mean 3.0" in text
 
 
 def test_summary_headline_no_when_best_shifted_to_6_deg() -> None:
     text = _summary(*make_tables(best_deg=6.0))
     assert "Paper's headline (best configuration below 4 deg in every case): no**" in text
-    assert "**no** (max 6.0" in text
-    assert "| air | 3.0" not in text
+    assert "**no** (max mean 6.0" in text
+    assert "| air | best | 3.0" not in text
 
 
 def test_claims_hold_when_data_says_so() -> None:

@@ -106,6 +106,13 @@ def validate(cfg: dict) -> dict:
     for key, (lo, hi) in ranges:
         if not lo < hi:
             raise ConfigError(f"config key {key!r}: lower bound {lo} must be below upper {hi}")
+    for t in ("cyclical", "p2p"):  # a target the joint cannot reach is a config error
+        for j in ("thigh_range", "shin_range"):
+            (lo, hi), (jlo, jhi) = cfg["task"][t][j], cfg["body"]["leg"][j]
+            if lo < jlo or hi > jhi:
+                raise ConfigError(f"config key 'task.{t}.{j}': [{lo}, {hi}] leaves the joint's "
+                                  f"range body.leg.{j} = [{jlo}, {jhi}]; allowed: a box inside "
+                                  "it (equal bounds allowed)")
     return cfg
 
 

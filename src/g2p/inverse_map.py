@@ -505,6 +505,34 @@ def to_affine(model: InverseMap) -> tuple[np.ndarray, np.ndarray]:
     return W, b
 
 
+def least_squares_affine(rows: torch.Tensor, spec: NetSpec) -> tuple[np.ndarray, np.ndarray]:
+    """The least-squares reference: the best affine map of ``spec``'s inputs and leg structure.
+
+    Fits, per net of ``spec`` (one for ``single``, one per leg otherwise), the affine map of
+    that net's inputs to its activations with the smallest squared error on ``rows``
+    (``sample_rows`` layout), in closed form. It is what a perfectly trained linear net could
+    reach on the same data (the net's hidden width can only restrict it), so its error beside
+    G2P's tells whether the body or the learning sets the error. Returned like ``to_affine``:
+    act = W @ x + b over the raw 28 inputs. Inputs are standardised for the solve (a constant
+    input, such as touch in air, gets the minimum-norm weight 0).
+    """
+    rows = torch.as_tensor(_check_2d(rows, N_ROW, "rows"))
+    if rows.shape[0] == 0:
+        raise ValueError("least_squares_affine needs at least one row")
+    X = rows[:, :N_INPUTS].double().numpy()
+    Y = rows[:, N_INPUTS + 1 :].double().numpy()
+    ins, outs, _ = group_indices(spec)
+    W = np.zeros((N_MUSCLES, N_INPUTS))
+    b = np.zeros(N_MUSCLES)
+    for i, o in zip(ins, outs, strict=True):
+        mu, sd = X[:, i].mean(axis=0), input_scale(X[:, i])
+        A = np.hstack([(X[:, i] - mu) / sd, np.ones((len(X), 1))])
+        coef, *_ = np.linalg.lstsq(A, Y[:, o], rcond=None)
+        W[np.ix_(o, i)] = (coef[:-1] / sd[:, None]).T
+        b[o] = coef[-1] - (mu / sd) @ coef[:-1]
+    return W, b
+
+
 def save_checkpoint(model: InverseMap, path: str | os.PathLike, metadata: dict) -> None:
     """Write weights, scale, NetSpec, Adam state and metadata atomically (temp + os.replace).
 

@@ -96,19 +96,26 @@ def _labels(curriculum: str, task: str, conf: Configuration, seed: int) -> dict:
 
 def forward_frame(attempts, labels: dict) -> pl.DataFrame:
     rows = [{**labels, "stage": a.stage, "case": a.case, "refinement": a.refinement,
-             "rmse_rad": a.rmse_rad} for a in attempts]
+             "rmse_rad": a.rmse_rad, "rmse_rel": a.rmse_rel} for a in attempts]
     return pl.DataFrame(rows, schema={
         "curriculum": pl.String, "task": pl.String, "feedback": pl.Boolean,
         "tactile": pl.Boolean, "ann": pl.String, "seed": pl.Int64, "stage": pl.Int64,
-        "case": pl.String, "refinement": pl.Int64, "rmse_rad": pl.Float64})
+        "case": pl.String, "refinement": pl.Int64, "rmse_rad": pl.Float64,
+        "rmse_rel": pl.Float64})
 
 
-def backward_frame(attempts, labels: dict) -> pl.DataFrame:
-    rows = [{**labels, "case": a.case, "rmse_rad": a.rmse_rad} for a in attempts]
+def backward_frame(attempts, reference, labels: dict) -> pl.DataFrame:
+    """G2P's backward errors per case, beside the least-squares reference's (``lsq_*``)."""
+    if [a.case for a in attempts] != [r.case for r in reference]:
+        raise ValueError("the reference's backward test must cover the same cases in order")
+    rows = [{**labels, "case": a.case, "rmse_rad": a.rmse_rad, "rmse_rel": a.rmse_rel,
+             "lsq_rmse_rad": r.rmse_rad, "lsq_rmse_rel": r.rmse_rel}
+            for a, r in zip(attempts, reference, strict=True)]
     return pl.DataFrame(rows, schema={
         "curriculum": pl.String, "task": pl.String, "feedback": pl.Boolean,
         "tactile": pl.Boolean, "ann": pl.String, "seed": pl.Int64, "case": pl.String,
-        "rmse_rad": pl.Float64})
+        "rmse_rad": pl.Float64, "rmse_rel": pl.Float64, "lsq_rmse_rad": pl.Float64,
+        "lsq_rmse_rel": pl.Float64})
 
 
 def attempts_frame(attempts) -> pl.DataFrame:
@@ -158,20 +165,26 @@ def learn_job(cfg: dict, curriculum: str, task: str, configuration: str, seed: i
         log.info("stage %d %s: rmse %s", stage, case,
                  [round(a.rmse_rad, 4) for a in attempts])
     W, b = im.to_affine(model)
+    W_lsq, b_lsq = learn.reference_map(model, data)
     io.remove_stale_tmp(out_model)  # save_checkpoint's temp file, if a killed run left one
     im.save_checkpoint(model, out_model, {**labels, "stage": len(cases) - 1})
-    io.save_npz(out_affine, W=W, b=b, meta=np.array(json.dumps({**meta, **labels})))
+    io.save_npz(out_affine, W=W, b=b, W_lsq=W_lsq, b_lsq=b_lsq,
+                meta=np.array(json.dumps({**meta, **labels})))
     io.write_parquet(forward_frame(forward, labels), out_forward, meta)
     log.info("run done in %.2f s (sim %.2f s, train %.2f s)", time.perf_counter() - t0,
              timing.sim_s, timing.train_s)
 
 
-def load_affine(path: str | Path, expect: dict) -> tuple[np.ndarray, np.ndarray]:
-    """The exported final map; refuses one from another run (configuration, seed...)."""
+def load_affine(path: str | Path, expect: dict,
+                reference: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """The exported final map (or, with ``reference``, the least-squares reference map).
+
+    Refuses a file from another run (configuration, seed...).
+    """
     z = io.load_npz(path)
     try:
         meta = json.loads(str(z["meta"]))
-        W, b = z["W"], z["b"]
+        W, b = (z["W_lsq"], z["b_lsq"]) if reference else (z["W"], z["b"])
     except (KeyError, ValueError) as e:
         raise ValueError(f"array file {path} is not an exported inverse map: {e}") from e
     for k, v in expect.items():
@@ -187,12 +200,15 @@ def backward_job(cfg: dict, curriculum: str, task: str, configuration: str, seed
 
     conf = Configuration.parse(configuration)
     labels = _labels(curriculum, task, conf, seed)
-    W, b = load_affine(affine, labels)
-    attempts = backward(cfg, W, b, conf, task, list(cfg["curricula"][curriculum]), seed)
+    cases = list(cfg["curricula"][curriculum])
+    attempts = backward(cfg, *load_affine(affine, labels), conf, task, cases, seed)
+    reference = backward(cfg, *load_affine(affine, labels, reference=True), conf, task, cases,
+                         seed, diverged_as_nan=True)
     meta = _meta(cfg, seed, curriculum=curriculum, task=task, configuration=configuration)
     io.write_parquet(attempts_frame(attempts), out_trials, meta)
-    io.write_parquet(backward_frame(attempts, labels), out_errors, meta)
+    io.write_parquet(backward_frame(attempts, reference, labels), out_errors, meta)
     log.info("backward: %s", {a.case: round(a.rmse_rad, 4) for a in attempts})
+    log.info("least-squares reference: %s", {a.case: round(a.rmse_rad, 4) for a in reference})
 
 
 # --- tables, statistics, figures ----------------------------------------------------------------
@@ -222,11 +238,11 @@ def figures_job(forward: str | Path, backward: str | Path, anova: str | Path,
 
 
 def summary_job(forward: str | Path, backward: str | Path, anova: str | Path, out: str | Path,
-                meta: dict) -> None:
+                meta: dict, authors: dict | None = None) -> None:
     from g2p.summary import summary_markdown
 
     text = summary_markdown(io.read_parquet(forward), io.read_parquet(backward),
-                            io.read_parquet(anova), meta)
+                            io.read_parquet(anova), meta, authors)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp")

@@ -127,7 +127,7 @@ def learn_case(cfg: dict, model: im.InverseMap, data: Dataset, conf: Configurati
         trial = attempt(cfg, W, bias, conf, case, target,
                         f"{task} attempt, case {case!r} refinement {refinement}")
         timing.sim_s += time.perf_counter() - t0
-        a = Attempt(stage, case, refinement, score(cfg, target, trial), trial, target)
+        a = Attempt(stage, case, refinement, *score(cfg, target, trial), trial, target)
         attempts.append(a)
         return a
 
@@ -151,10 +151,21 @@ def learn_case(cfg: dict, model: im.InverseMap, data: Dataset, conf: Configurati
 
 @dataclass
 class CurriculumResult:
+    """``reference``: the backward test of the least-squares reference map (``reference_map``)."""
+
     forward: list[Attempt]
     backward: list[Attempt]
     model: im.InverseMap
     timing: Timing
+    reference: list[Attempt]
+
+
+def reference_map(model: im.InverseMap, data: Dataset) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares affine map with the model's inputs and leg structure on all data so far.
+
+    At the end of a curriculum ``data`` holds exactly the rows of the final training.
+    """
+    return im.least_squares_affine(data.rows, model.spec)
 
 
 def new_model(cfg: dict, conf: Configuration, scale: np.ndarray, seed: int, curriculum: str,
@@ -184,5 +195,7 @@ def run_curriculum(cfg: dict, curriculum: str, task: str, conf: Configuration, s
                               timing)
     t0 = time.perf_counter()
     back = backward(cfg, *im.to_affine(model), conf, task, cases, seed)
+    ref = backward(cfg, *reference_map(model, data), conf, task, cases, seed,
+                   diverged_as_nan=True)
     timing.sim_s += time.perf_counter() - t0
-    return CurriculumResult(forward, back, model, timing)
+    return CurriculumResult(forward, back, model, timing, ref)

@@ -13,7 +13,7 @@ import numpy as np
 from g2p import body as body_mod
 from g2p.config import Configuration, rng
 from g2p.controller import AffineController
-from g2p.metrics import rmse
+from g2p.metrics import rmse, rmse_rel
 from g2p.sim import SimulationError, Trial, run_closed_loop, run_open_loop
 from g2p.tasks import Desired, desired
 
@@ -26,14 +26,16 @@ class DivergedError(RuntimeError):
 class Attempt:
     """One attempt at the task: where, when in learning, its error and its per-step record.
 
-    ``stage`` and ``refinement`` are -1 for backward tests.
+    ``stage`` and ``refinement`` are -1 for backward tests. ``rmse_rel`` is the same error
+    over the desired angles' RMS swing (``metrics.rmse_rel``).
     """
 
     stage: int
     case: str
     refinement: int
     rmse_rad: float
-    trial: Trial
+    rmse_rel: float
+    trial: Trial | None
     target: Desired
 
 
@@ -64,17 +66,31 @@ def attempt(cfg: dict, W: np.ndarray, b: np.ndarray, conf: Configuration, case: 
         raise DivergedError(str(e)) from e
 
 
-def score(cfg: dict, target: Desired, trial: Trial) -> float:
-    return rmse(target.q, trial.q, cfg["learn"]["error_window"])
+def score(cfg: dict, target: Desired, trial: Trial) -> tuple[float, float]:
+    """(RMSE in rad, RMSE over the desired swing) over the config's error window."""
+    w = cfg["learn"]["error_window"]
+    return rmse(target.q, trial.q, w), rmse_rel(target.q, trial.q, w)
 
 
 def backward(cfg: dict, W: np.ndarray, b: np.ndarray, conf: Configuration, task: str,
-             cases: list[str], seed: int) -> list[Attempt]:
-    """The frozen final map attempts every case's task once; nothing is learned."""
+             cases: list[str], seed: int, diverged_as_nan: bool = False) -> list[Attempt]:
+    """The frozen final map attempts every case's task once; nothing is learned.
+
+    The targets depend only on (seed, case), so any other map (the least-squares reference)
+    run through this function meets exactly the same backward test. With
+    ``diverged_as_nan`` a diverging trial scores NaN (its ``trial`` is None) instead of
+    stopping the test: a reference map is a diagnostic, not a result that must run.
+    """
     out = []
     for case in cases:
         body = body_mod.load_case(cfg, case)
         target = task_trajectory(cfg, task, case, seed, backward=True, dt=body.dt)
-        trial = attempt(cfg, W, b, conf, case, target, f"backward test, case {case!r}")
-        out.append(Attempt(-1, case, -1, score(cfg, target, trial), trial, target))
+        try:
+            trial = attempt(cfg, W, b, conf, case, target, f"backward test, case {case!r}")
+        except DivergedError:
+            if not diverged_as_nan:
+                raise
+            out.append(Attempt(-1, case, -1, float("nan"), float("nan"), None, target))
+            continue
+        out.append(Attempt(-1, case, -1, *score(cfg, target, trial), trial, target))
     return out

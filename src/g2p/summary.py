@@ -67,32 +67,49 @@ def _finite_rmse() -> pl.Expr:
     return pl.col("rmse_rad").is_not_null() & pl.col("rmse_rad").is_finite()
 
 
-def headline_table(backward: pl.DataFrame) -> pl.DataFrame:
-    """Backward RMSE (degrees) of the best and worst configurations per task, curriculum, case.
+HEADLINE_COLUMNS: dict[str, pl.DataType] = {
+    "task": pl.String(),
+    "curriculum": pl.String(),
+    "config": pl.String(),
+    "case": pl.String(),
+    "mean_deg": pl.Float64(),
+    "sd_deg": pl.Float64(),
+    "median_deg": pl.Float64(),
+    "mean_rel": pl.Float64(),
+    "sd_rel": pl.Float64(),
+    "median_rel": pl.Float64(),
+    "lsq_mean_deg": pl.Float64(),
+    "lsq_median_deg": pl.Float64(),
+    "n": pl.Int64(),
+}
 
-    Columns: task, curriculum, config ('best'/'worst'), case, mean_deg, sd_deg (ddof=1; NaN for
-    a single seed), n (seeds with a finite RMSE).
+
+def headline_table(backward: pl.DataFrame) -> pl.DataFrame:
+    """Backward error of the best and worst configurations per task, curriculum, case.
+
+    In degrees (``*_deg``: mean, sd with ddof=1, NaN for one seed, median) and relative to the
+    desired swing (``*_rel``), beside the least-squares reference map's error (``lsq_*``) on
+    the same backward test; ``n`` counts the seeds with a finite G2P error.
     """
     comp = comparison_by_name("best_vs_worst")
     parts = level_frames(backward, comp, column="config")
-    schema = {
-        "task": pl.String(),
-        "curriculum": pl.String(),
-        "config": pl.String(),
-        "case": pl.String(),
-        "mean_deg": pl.Float64(),
-        "sd_deg": pl.Float64(),
-        "n": pl.Int64(),
-    }
     data = pl.concat(parts).filter(_finite_rmse())
     if data.is_empty():
-        return pl.DataFrame(schema=schema)
+        return pl.DataFrame(schema=HEADLINE_COLUMNS)
     deg = pl.col("rmse_rad") * RAD_TO_DEG
+    rel = pl.col("rmse_rel")
+    lsq = pl.col("lsq_rmse_rad").filter(pl.col("lsq_rmse_rad").is_finite()) * RAD_TO_DEG
     table = (
         data.group_by("task", "curriculum", "config", "case")
         .agg(
             deg.mean().alias("mean_deg"),
             deg.std(ddof=1).fill_null(math.nan).alias("sd_deg"),
+            deg.median().alias("median_deg"),
+            rel.mean().alias("mean_rel"),
+            rel.std(ddof=1).fill_null(math.nan).alias("sd_rel"),
+            rel.median().alias("median_rel"),
+            lsq.mean().fill_null(math.nan).alias("lsq_mean_deg"),
+            lsq.median().fill_null(math.nan).alias("lsq_median_deg"),
             pl.len().cast(pl.Int64).alias("n"),
         )
         .with_columns(
@@ -104,7 +121,7 @@ def headline_table(backward: pl.DataFrame) -> pl.DataFrame:
         .sort("task", "curriculum", "_c", "_k", "case")
         .drop("_c", "_k")
     )
-    return table.select(list(schema)).cast(schema)
+    return table.select(list(HEADLINE_COLUMNS)).cast(HEADLINE_COLUMNS)
 
 
 def _fmt(x: float | None, digits: int = 2) -> str:
@@ -162,35 +179,51 @@ def _data_line(forward: pl.DataFrame, backward: pl.DataFrame) -> str:
     )
 
 
-def _headline_section(table: pl.DataFrame) -> list[str]:
+def _headline_section(table: pl.DataFrame,
+                      authors: Mapping[str, Mapping[str, float]] | None = None) -> list[str]:
+    """Per task and curriculum: best and worst per case, the headline and authors' checks.
+
+    ``authors``: the authors' own median backward error (degrees) of the best configuration
+    per task and case (their E2H runs on the same task box), or None where they reported none.
+    """
     comp = comparison_by_name("best_vs_worst")
+    authors = authors or {}
     lines = [
         "## Headline: best vs worst configuration (backward generalization)",
         "",
-        f"{comp.description}. Backward RMSE of the frozen final model over all 8 joints, "
-        "mean ± sd over seeds, degrees.",
+        f"{comp.description}. Backward RMSE of the frozen final model over all 8 joints, in "
+        "degrees (mean ± sd, median) and over the RMS swing of the desired angles (rel: mean "
+        "± sd, median; 1 means no tracking at all); lsq: the least-squares reference map "
+        "(same inputs, legs, data and backward test), mean and median.",
         "",
     ]
     overall: list[tuple[str, str, bool, float, str]] = []
+    beat: list[tuple[str, str, int, int]] = []
     for (task, curriculum), group in table.group_by("task", "curriculum", maintain_order=True):
         cells = {(r["config"], r["case"]): r for r in group.iter_rows(named=True)}
         cases = ordered_cases(group["case"])
+        ref = authors.get(task) or {}
         lines += [
             f"### {task}, {curriculum}",
             "",
-            "| case | best (deg) | n best | worst (deg) | n worst |",
-            "| --- | --- | --- | --- | --- |",
+            "| case | config | deg mean ± sd | deg median | rel mean ± sd | rel median "
+            "| lsq deg mean / median | n | authors' median (deg) |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- | --- |",
         ]
         for case in cases:
-            row = [case]
             for config in ("best", "worst"):
                 r = cells.get((config, case))
-                row += (
-                    [f"{_fmt(r['mean_deg'])} ± {_fmt(r['sd_deg'])}", str(r["n"])]
-                    if r
-                    else ["n/a", "0"]
+                if r is None:
+                    lines.append(f"| {case} | {config} | n/a | n/a | n/a | n/a | n/a | 0 | |")
+                    continue
+                theirs = _fmt(ref.get(case), 1) if config == "best" and case in ref else ""
+                lines.append(
+                    f"| {case} | {config} | {_fmt(r['mean_deg'])} ± {_fmt(r['sd_deg'])} "
+                    f"| {_fmt(r['median_deg'])} | {_fmt(r['mean_rel'], 3)} ± "
+                    f"{_fmt(r['sd_rel'], 3)} | {_fmt(r['median_rel'], 3)} "
+                    f"| {_fmt(r['lsq_mean_deg'])} / {_fmt(r['lsq_median_deg'])} | {r['n']} "
+                    f"| {theirs} |"
                 )
-            lines.append("| " + " | ".join(row) + " |")
         best = group.filter(pl.col("config") == "best")
         lines.append("")
         if best.is_empty():
@@ -200,13 +233,21 @@ def _headline_section(table: pl.DataFrame) -> list[str]:
             )
         else:
             worst_row = best.sort("mean_deg", descending=True, nulls_last=True).row(0, named=True)
-            ok = bool((best["mean_deg"] < HEADLINE_DEG).all())
+            ok = bool((best["mean_deg"] < HEADLINE_DEG).all()
+                      and (best["median_deg"] < HEADLINE_DEG).all())
             overall.append((task, curriculum, ok, worst_row["mean_deg"], worst_row["case"]))
             lines.append(
-                f"Headline check (best below {HEADLINE_DEG:g} deg in every case): "
-                f"**{'yes' if ok else 'no'}** (max {_fmt(worst_row['mean_deg'])} deg, in "
-                f"{worst_row['case']})"
+                f"Headline check (best mean and median below {HEADLINE_DEG:g} deg in every "
+                f"case): **{'yes' if ok else 'no'}** (max mean {_fmt(worst_row['mean_deg'])} "
+                f"deg, in {worst_row['case']})"
             )
+            compared = [r for r in best.iter_rows(named=True) if r["case"] in ref]
+            if compared:
+                k = sum(r["median_deg"] < ref[r["case"]] for r in compared)
+                beat.append((task, curriculum, k, len(compared)))
+                lines.append(
+                    f"Best median below the authors' median: {k} of {len(compared)} cases"
+                )
         lines.append("")
     if overall:
         n_ok = sum(ok for _, _, ok, _, _ in overall)
@@ -219,6 +260,14 @@ def _headline_section(table: pl.DataFrame) -> list[str]:
         ]
     else:
         lines += ["**Paper's headline: not tested (no best-configuration data).**", ""]
+    if beat:
+        k, n = sum(b[2] for b in beat), sum(b[3] for b in beat)
+        lines += [
+            f"**Below the authors' median (best configuration, every case): "
+            f"{'yes' if k == n else 'no'}** — {k} of {n} cells (task x curriculum x case; "
+            "their medians are from E2H runs and are compared with both curricula).",
+            "",
+        ]
     return lines
 
 
@@ -283,8 +332,12 @@ def summary_markdown(
     backward: pl.DataFrame,
     anova: pl.DataFrame,
     meta: Mapping[str, object],
+    authors: Mapping[str, Mapping[str, float]] | None = None,
 ) -> str:
-    """Text of results/summary.md: run metadata, headline table and check, claim verdicts."""
+    """Text of results/summary.md: run metadata, headline table and checks, claim verdicts.
+
+    ``authors``: the authors' median backward errors to compare with (config ``paper``).
+    """
     lines = [
         "# G2P lifelong learning: results summary",
         "",
@@ -292,7 +345,7 @@ def summary_markdown(
         "",
         _data_line(forward, backward),
         "",
-        *_headline_section(headline_table(backward)),
+        *_headline_section(headline_table(backward), authors),
         f"## The paper's claims (one-way ANOVA per case, p <= {ALPHA:g})",
         "",
         "Metrics: backward = frozen final model on every case; forward_final = error after "

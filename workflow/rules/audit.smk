@@ -3,12 +3,12 @@
 
 rule audit_case:
     output:
-        row="results/audit/cases/{case}.parquet",
-        postures="results/audit/cases/{case}_postures.parquet",
+        row=results("audit/cases/{case}.parquet"),
+        postures=results("audit/cases/{case}_postures.parquet"),
     params:
         cfg=lambda w: sections("body", "cases", "babble", "task", "audit"),
     log:
-        "logs/audit/{case}.log",
+        logs("audit/{case}.log"),
     threads: 1
     conda:
         "../envs/g2p.yaml"
@@ -21,19 +21,19 @@ rule audit_case:
 
 rule audit:
     input:
-        rows=expand("results/audit/cases/{case}.parquet", case=list(config["cases"])),
-        postures=expand("results/audit/cases/{case}_postures.parquet", case=list(config["cases"])),
+        rows=expand(results("audit/cases/{case}.parquet"), case=list(config["cases"])),
+        postures=expand(results("audit/cases/{case}_postures.parquet"), case=list(config["cases"])),
     output:
-        table="results/audit/body.parquet",
+        table=results("audit/body.parquet"),
         figure=report(
-            "results/audit/postures.png",
+            results("audit/postures.png"),
             caption="../report/audit.rst",
             category="Body audit",
         ),
     params:
         cfg=lambda w: sections("task", "audit"),
     log:
-        "logs/audit/audit.log",
+        logs("audit/audit.log"),
     threads: 1
     conda:
         "../envs/g2p.yaml"

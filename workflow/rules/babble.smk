@@ -4,11 +4,11 @@
 
 rule babble:
     output:
-        "results/babble/{case}/seed{seed}.parquet",
+        results("babble/{case}/seed{seed}.parquet"),
     params:
         cfg=lambda w: sections("body", "cases", "babble"),
     log:
-        "logs/babble/{case}/seed{seed}.log",
+        logs("babble/{case}/seed{seed}.log"),
     threads: 1
     conda:
         "../envs/g2p.yaml"
@@ -21,11 +21,11 @@ rule babble:
 
 rule scaling_babble:
     output:
-        "results/scaling/{curriculum}/seed{seed}.parquet",
+        results("scaling/{curriculum}/seed{seed}.parquet"),
     params:
         cfg=lambda w: sections("body", "cases", "babble", "learn", curriculum=w.curriculum),
     log:
-        "logs/scaling/{curriculum}/seed{seed}.log",
+        logs("scaling/{curriculum}/seed{seed}.log"),
     threads: 1
     conda:
         "../envs/g2p.yaml"

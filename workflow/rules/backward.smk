@@ -10,7 +10,7 @@ rule backward:
     params:
         cfg=lambda w: sections("body", "cases", "task", "feedback", "learn", curriculum=w.curriculum),
     log:
-        "logs/backward/{curriculum}/{task}/{configuration}/seed{seed}.log",
+        logs("backward/{curriculum}/{task}/{configuration}/seed{seed}.log"),
     threads: 1
     conda:
         "../envs/g2p.yaml"

@@ -17,7 +17,8 @@ CURRICULA = config["study"]["curricula"]
 TASKS = config["study"]["tasks"]
 CONFIGURATIONS = [c.name for c in g2pcfg.configurations(config)]
 CASES = sorted({c for cur in CURRICULA for c in config["curricula"][cur]})
-RUN = os.path.join("results", "runs", "{curriculum}", "{task}", "{configuration}", "seed{seed}")
+ROOT = config["results_root"]
+RUN = os.path.join(ROOT, "runs", "{curriculum}", "{task}", "{configuration}", "seed{seed}")
 
 
 wildcard_constraints:
@@ -26,6 +27,16 @@ wildcard_constraints:
     configuration="fb[01]-tac[01]-(single|multi|hybrid)",
     seed=r"\d+",
     case="air|floor|light|heavy",
+
+
+def results(path):
+    """``path`` under this config's results root (presets keep their outputs apart)."""
+    return os.path.join(ROOT, path)
+
+
+def logs(path):
+    """The log file ``path`` of a job, under the results root's ``logs/``."""
+    return os.path.join(ROOT, "logs", path)
 
 
 def sections(*names, curriculum=None):

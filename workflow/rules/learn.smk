@@ -4,9 +4,9 @@
 
 rule learn:
     input:
-        scaling="results/scaling/{curriculum}/seed{seed}.parquet",
+        scaling=results("scaling/{curriculum}/seed{seed}.parquet"),
         babble=lambda w: expand(
-            "results/babble/{case}/seed{seed}.parquet",
+            results("babble/{case}/seed{seed}.parquet"),
             case=config["curricula"][w.curriculum],
             seed=w.seed,
         ),
@@ -20,7 +20,7 @@ rule learn:
             "body", "cases", "task", "babble", "ann", "feedback", "learn", curriculum=w.curriculum
         ),
     log:
-        "logs/learn/{curriculum}/{task}/{configuration}/seed{seed}.log",
+        logs("learn/{curriculum}/{task}/{configuration}/seed{seed}.log"),
     threads: 1
     conda:
         "../envs/g2p.yaml"

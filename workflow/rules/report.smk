@@ -3,12 +3,12 @@
 
 rule anova:
     input:
-        forward="results/tables/forward.parquet",
-        backward="results/tables/backward.parquet",
+        forward=results("tables/forward.parquet"),
+        backward=results("tables/backward.parquet"),
     output:
-        report("results/tables/anova.parquet", caption="../report/anova.rst", category="Statistics"),
+        report(results("tables/anova.parquet"), caption="../report/anova.rst", category="Statistics"),
     log:
-        "logs/report/anova.log",
+        logs("report/anova.log"),
     threads: 1
     conda:
         "../envs/g2p.yaml"
@@ -21,18 +21,18 @@ rule anova:
 
 rule figures:
     input:
-        forward="results/tables/forward.parquet",
-        backward="results/tables/backward.parquet",
-        anova="results/tables/anova.parquet",
+        forward=results("tables/forward.parquet"),
+        backward=results("tables/backward.parquet"),
+        anova=results("tables/anova.parquet"),
     output:
         report(
-            directory("results/figures"),
+            directory(results("figures")),
             patterns=["{name}.png"],
             caption="../report/figures.rst",
             category="Figures",
         ),
     log:
-        "logs/report/figures.log",
+        logs("report/figures.log"),
     threads: 1
     conda:
         "../envs/g2p.yaml"
@@ -45,17 +45,18 @@ rule figures:
 
 rule summary:
     input:
-        forward="results/tables/forward.parquet",
-        backward="results/tables/backward.parquet",
-        anova="results/tables/anova.parquet",
+        forward=results("tables/forward.parquet"),
+        backward=results("tables/backward.parquet"),
+        anova=results("tables/anova.parquet"),
     output:
-        report("results/summary.md", caption="../report/summary.rst", category="Summary"),
+        report(results("summary.md"), caption="../report/summary.rst", category="Summary"),
     params:
+        paper=config["paper"],
         config_hash=g2pcfg.config_hash(config),
         command="snakemake --cores 2 --configfile "
         + " ".join(dict.fromkeys(os.path.relpath(f) for f in workflow.configfiles)),
     log:
-        "logs/report/summary.log",
+        logs("report/summary.log"),
     threads: 1
     conda:
         "../envs/g2p.yaml"

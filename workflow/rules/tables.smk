@@ -5,9 +5,9 @@ rule forward_table:
     input:
         run_paths("forward.parquet"),
     output:
-        "results/tables/forward.parquet",
+        results("tables/forward.parquet"),
     log:
-        "logs/tables/forward.log",
+        logs("tables/forward.log"),
     threads: 1
     conda:
         "../envs/g2p.yaml"
@@ -22,9 +22,9 @@ rule backward_table:
     input:
         run_paths("backward.parquet"),
     output:
-        "results/tables/backward.parquet",
+        results("tables/backward.parquet"),
     log:
-        "logs/tables/backward.log",
+        logs("tables/backward.log"),
     threads: 1
     conda:
         "../envs/g2p.yaml"

@@ -10,4 +10,4 @@ with job_log(snakemake.log[0]):
                     "command": snakemake.params.command,
                     "config_hash": snakemake.params.config_hash,
                     "commit": git_commit(),
-                })
+                }, snakemake.params.paper["authors_median_deg"])

@@ -10,13 +10,22 @@ $defs:
   triple_pos: {type: array, items: {$ref: "#/$defs/pos"}, minItems: 3, maxItems: 3}
   range: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
   case_name: {enum: [air, floor, light, heavy]}
+  per_case_deg:
+    type: object
+    additionalProperties: false
+    patternProperties: {"^(air|floor|light|heavy)$": {$ref: "#/$defs/pos"}}
   task_joint_ranges:
     thigh_range: {$ref: "#/$defs/range"}
     shin_range: {$ref: "#/$defs/range"}
 type: object
 additionalProperties: false
-required: [body, cases, task, babble, ann, feedback, learn, seeds, curricula, study, audit]
+required: [results_root, body, cases, task, babble, ann, feedback, learn, seeds, curricula, study,
+           audit, paper]
 properties:
+  results_root:
+    description: folder of every output of this config (relative to the workflow directory)
+    type: string
+    pattern: "^[A-Za-z0-9_./-]*[A-Za-z0-9_-]$"
   body:
     type: object
     additionalProperties: false
@@ -221,3 +230,16 @@ properties:
       grid: {$ref: "#/$defs/posint"}
       limit_margin: {$ref: "#/$defs/nonneg"}
       seed: {$ref: "#/$defs/nonnegint"}
+  paper:
+    type: object
+    additionalProperties: false
+    required: [authors_median_deg]
+    properties:
+      authors_median_deg:
+        oneOf:
+          - {type: "null"}
+          - type: object
+            additionalProperties: false
+            properties:
+              cyclical: {$ref: "#/$defs/per_case_deg"}
+              p2p: {$ref: "#/$defs/per_case_deg"}

@@ -1,0 +1,13 @@
+# Screen candidate k160-c-g10-d10-8: joint springs 160 N m/rad, rest thigh -0.55 / shin 0.225 rad
+# (the task box centre), muscle gear 10, joint damping thigh 10.0 / shin 8.0 N m s/rad.
+results_root: results/design/k160-c-g10-d10-8          # its design-grid run
+body:
+  leg:
+    thigh_stiffness: 160.0
+    shin_stiffness: 160.0
+    thigh_springref: -0.55
+    shin_springref: 0.225
+    thigh_damping: 10.0
+    shin_damping: 8.0
+  muscle:
+    gear: 10.0

@@ -1,0 +1,13 @@
+# Screen candidate k80-c-g5-d2-1: joint springs 80 N m/rad, rest thigh -0.55 / shin 0.225 rad
+# (the task box centre), muscle gear 5, joint damping thigh 2.0 / shin 1.0 N m s/rad.
+results_root: results/design/k80-c-g5-d2-1          # its design-grid run
+body:
+  leg:
+    thigh_stiffness: 80.0
+    shin_stiffness: 80.0
+    thigh_springref: -0.55
+    shin_springref: 0.225
+    thigh_damping: 2.0
+    shin_damping: 1.0
+  muscle:
+    gear: 5.0

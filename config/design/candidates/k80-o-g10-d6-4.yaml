@@ -1,0 +1,13 @@
+# Screen candidate k80-o-g10-d6-4: joint springs 80 N m/rad, rest thigh -0.4 / shin 0.2 rad
+# (the rest of the body before this pass), muscle gear 10, joint damping thigh 6.0 / shin 4.0 N m s/rad.
+results_root: results/design/k80-o-g10-d6-4          # its design-grid run
+body:
+  leg:
+    thigh_stiffness: 80.0
+    shin_stiffness: 80.0
+    thigh_springref: -0.4
+    shin_springref: 0.2
+    thigh_damping: 6.0
+    shin_damping: 4.0
+  muscle:
+    gear: 10.0

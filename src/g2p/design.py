@@ -1,0 +1,121 @@
+"""The design pass (issue 9): screen body candidates, then tabulate their design-grid runs.
+
+Two stages, both on design seeds outside the reported ones, so the body cannot be fitted to
+the reported runs (``docs/design.md`` holds the protocol and every candidate's figures):
+
+- ``python -m g2p.design screen config/design/candidates/*.yaml``: per candidate (a config file
+  merged over ``config/config.yaml``), the body audit of every case and one curriculum of the
+  best configuration (cyclical, E2H, one design seed) with the least-squares reference.
+  Minutes for a dozen candidates: it only rules candidates out.
+- ``python -m g2p.design grid results/design/*``: the criterion's table from the design-grid
+  runs of the pipeline (``config/design/grid.yaml`` plus one candidate file each), read from
+  each results root's backward table and audit.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import multiprocessing
+import os
+from pathlib import Path
+
+import polars as pl
+
+from g2p import config as cfg_mod
+
+#: Audit thresholds of the body (issue 2), unchanged for the new box.
+MIN_STATIC_COVERAGE = 0.5
+MIN_STAND_HEIGHT_M = 0.25
+DEG = 180.0 / math.pi
+
+
+def screen_candidate(paths: tuple[str, ...], seed: int) -> dict:
+    """Audit every case and learn one curriculum (best configuration) for one candidate."""
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    import torch
+
+    from g2p import audit, body
+    from g2p.learn import run_curriculum
+
+    torch.set_num_threads(1)
+    cfg = cfg_mod.load(*paths)
+    out: dict = {"candidate": Path(paths[-1]).stem, "seed": seed, "audit": {}}
+    for case in cfg["cases"]:
+        b = body.load_case(cfg, case)
+        row, _, _ = audit.audit_case(b, cfg["audit"], cfg["babble"], cfg["task"]["cyclical"],
+                                     cfg["body"]["torso"]["half_size"][2], cfg["audit"]["seed"])
+        out["audit"][case] = {k: round(v, 3) for k, v in row.as_dict().items() if k != "case"}
+    conf = cfg_mod.Configuration(feedback=True, tactile=True, ann="multi")
+    r = run_curriculum(cfg, "E2H", "cyclical", conf, seed)
+    out["g2p_deg"] = {a.case: round(a.rmse_rad * DEG, 2) for a in r.backward}
+    out["lsq_deg"] = {a.case: round(a.rmse_rad * DEG, 2) for a in r.reference}
+    out["eligible"] = audit_passes(out["audit"])
+    return out
+
+
+def audit_passes(rows: dict[str, dict]) -> bool:
+    """Static coverage >= 0.5 in every case, standing height >= 0.25 m where there is a floor."""
+    return all(r["static_coverage"] >= MIN_STATIC_COVERAGE for r in rows.values()) and all(
+        r["stand_height_m"] >= MIN_STAND_HEIGHT_M for c, r in rows.items() if c != "air")
+
+
+def grid_row(root: Path) -> dict:
+    """One candidate's figures from its design-grid run (``root``: its results root)."""
+    bwd = pl.read_parquet(root / "tables" / "backward.parquet")
+    aud = pl.read_parquet(root / "audit" / "body.parquet")
+    keys = ["task", "curriculum", "case"]
+
+    def mean_deg(fb: bool, tac: bool, ann: str, col: str = "rmse_rad") -> pl.DataFrame:
+        sel = bwd.filter((pl.col("feedback") == fb) & (pl.col("tactile") == tac)
+                         & (pl.col("ann") == ann))
+        return sel.group_by(keys).agg((pl.col(col).mean() * DEG).alias("deg")).sort(keys)
+
+    best, worst = mean_deg(True, True, "multi"), mean_deg(False, False, "single")
+    fb_on, fb_off = mean_deg(True, False, "multi"), mean_deg(False, False, "multi")
+    lsq = mean_deg(True, True, "multi", "lsq_rmse_rad")
+    rows = {r["case"]: r for r in aud.iter_rows(named=True)}
+    return {
+        "candidate": root.name,
+        "cells": best.height,
+        "best_max_deg": float(best["deg"].max()),
+        "best_mean_deg": float(best["deg"].mean()),
+        "best_lsq_mean_deg": float(lsq["deg"].mean()),
+        "worst_mean_deg": float(worst["deg"].mean()),
+        "best_below_worst": int((best["deg"] < worst["deg"]).sum()),
+        "feedback_lowers": int((fb_on["deg"] < fb_off["deg"]).sum()),
+        "min_static_coverage": float(aud["static_coverage"].min()),
+        "min_stand_height_m": float(aud.filter(pl.col("case") != "air")["stand_height_m"].min()),
+        "eligible": audit_passes(rows),
+        "per_cell": {f"{r['task']}/{r['curriculum']}/{r['case']}": round(r["deg"], 2)
+                     for r in best.iter_rows(named=True)},
+    }
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(prog="python -m g2p.design", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    s = sub.add_parser("screen", help="audit + one best-configuration curriculum per candidate")
+    s.add_argument("candidates", nargs="+", help="config files merged over config/config.yaml")
+    s.add_argument("--seed", type=int, default=100)
+    s.add_argument("--jobs", type=int, default=2)
+    g = sub.add_parser("grid", help="criterion table from design-grid results roots")
+    g.add_argument("roots", nargs="+")
+    args = ap.parse_args(argv)
+    if args.cmd == "screen":
+        jobs = [(("config/config.yaml", c), args.seed) for c in args.candidates]
+        with multiprocessing.get_context("spawn").Pool(args.jobs) as pool:
+            for res in pool.starmap(screen_candidate, jobs):
+                print(json.dumps(res), flush=True)
+    else:
+        rows = sorted((grid_row(Path(r)) for r in args.roots),
+                      key=lambda r: (not r["eligible"], r["best_max_deg"]))
+        for r in rows:
+            print(json.dumps({k: (round(v, 3) if isinstance(v, float) else v)
+                              for k, v in r.items()}))
+
+
+if __name__ == "__main__":
+    main()
