@@ -19,7 +19,13 @@ body:
   hip: {x: 0.5, y: 0.25}            # m, hips at x = +-0.5, y = +-0.25 (published)
   load:
     half_size: [0.2, 0.2, 0.0067]   # m; design pass: published footprint, light = 20 % of the body
+  root: {armature: 0.0, damping: 0.0}   # the free root joints (floor cases): no friction
+  visual:                           # head, neck, tail at visual_density; x outward of the torso's
+    neck: {end: front, x: 0.0, z: 0.075, pitch: 0.87, size: [0.046, 0.075]}       # capsule
+    head: {end: front, x: 0.1, z: 0.18, pitch: 1.7, size: [0.08, 0.095, 0.2]}     # ellipsoid
+    tail: {end: back, x: 0.03, z: 0.075, pitch: -0.87, size: [0.026, 0.035]}      # capsule
   contact:
+    condim: 3
     friction: [1.0, 0.1, 0.1]
     solimp: [0.0, 0.8, 0.01]
     solref: [0.02, 1.0]

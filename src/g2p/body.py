@@ -81,7 +81,8 @@ def build_mjcf(body: dict, case_cfg: dict, lengthranges: np.ndarray | None = Non
     default = _sub(root, "default")
     _sub(default, "joint", armature=leg["armature"], limited="true",
          solimplimit=leg["solimplimit"], solreflimit=leg["solreflimit"])
-    _sub(default, "geom", conaffinity="0", condim="3", contype="1", density=body["density"],
+    _sub(default, "geom", conaffinity="0", condim=str(body["contact"]["condim"]), contype="1",
+         density=body["density"],
          friction=body["contact"]["friction"], solimp=body["contact"]["solimp"],
          solref=body["contact"]["solref"], rgba="0.8 0.6 0.4 1")
     _sub(default, "tendon", stiffness=leg["tendon_stiffness"], width="0.006")
@@ -96,17 +97,16 @@ def build_mjcf(body: dict, case_cfg: dict, lengthranges: np.ndarray | None = Non
     if not case_cfg["fixed"]:
         for name, typ, axis in (("rootx", "slide", "1 0 0"), ("rootz", "slide", "0 0 1"),
                                 ("root_pitch", "hinge", "0 1 0"), ("root_roll", "hinge", "1 0 0")):
-            _sub(t, "joint", name=name, type=typ, axis=axis, limited="false", armature="0",
-                 damping="0", stiffness="0")
+            _sub(t, "joint", name=name, type=typ, axis=axis, limited="false",
+                 armature=body["root"]["armature"], damping=body["root"]["damping"],
+                 stiffness="0")
     _sub(t, "geom", name="torso", type="box", size=half)
-    vis = body["visual_density"]
-    hx = half[0]
-    _sub(t, "geom", name="neck", type="capsule", density=vis, axisangle="0 1 0 .87",
-         pos=[hx, 0, 0.075], size="0.046 .075", contype="0")
-    _sub(t, "geom", name="head", type="ellipsoid", density=vis, axisangle="0 1 0 1.7",
-         pos=[hx + 0.1, 0, 0.18], size="0.08 .095 0.2", contype="0")
-    _sub(t, "geom", name="tail", type="capsule", density=vis, axisangle="0 1 0 -.87",
-         pos=[-hx - 0.03, 0, 0.075], size="0.026 .035", contype="0")
+    for part, typ in (("neck", "capsule"), ("head", "ellipsoid"), ("tail", "capsule")):
+        v = body["visual"][part]
+        sign = 1.0 if v["end"] == "front" else -1.0
+        _sub(t, "geom", name=part, type=typ, density=body["visual_density"],
+             axisangle=[0, 1, 0, v["pitch"]], pos=[sign * (half[0] + v["x"]), 0, v["z"]],
+             size=v["size"], contype="0")
     load = case_cfg.get("load_density")
     if load:
         lh = body["load"]["half_size"]

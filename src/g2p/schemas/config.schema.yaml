@@ -10,6 +10,16 @@ $defs:
   triple_pos: {type: array, items: {$ref: "#/$defs/pos"}, minItems: 3, maxItems: 3}
   range: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
   case_name: {enum: [air, floor, light, heavy]}
+  visual_part:
+    type: object
+    additionalProperties: false
+    required: [end, x, z, pitch, size]
+    properties:
+      end: {enum: [front, back]}
+      x: {type: number}
+      z: {type: number}
+      pitch: {type: number}
+      size: {type: array, items: {$ref: "#/$defs/pos"}, minItems: 2, maxItems: 3}
   per_case_deg:
     type: object
     additionalProperties: false
@@ -29,8 +39,8 @@ properties:
   body:
     type: object
     additionalProperties: false
-    required: [timestep, gravity, integrator, density, visual_density, torso, hip, load, contact,
-               leg, muscle]
+    required: [timestep, gravity, integrator, density, visual_density, torso, hip, load, root,
+               visual, contact, leg, muscle]
     properties:
       timestep: {$ref: "#/$defs/pos"}
       gravity: {$ref: "#/$defs/nonneg"}
@@ -55,11 +65,25 @@ properties:
         additionalProperties: false
         required: [half_size]
         properties: {half_size: {$ref: "#/$defs/triple_pos"}}
+      root:
+        type: object
+        additionalProperties: false
+        required: [armature, damping]
+        properties: {armature: {$ref: "#/$defs/nonneg"}, damping: {$ref: "#/$defs/nonneg"}}
+      visual:
+        type: object
+        additionalProperties: false
+        required: [neck, head, tail]
+        properties:
+          neck: {$ref: "#/$defs/visual_part"}
+          head: {$ref: "#/$defs/visual_part"}
+          tail: {$ref: "#/$defs/visual_part"}
       contact:
         type: object
         additionalProperties: false
-        required: [friction, solimp, solref]
+        required: [condim, friction, solimp, solref]
         properties:
+          condim: {enum: [1, 3, 4, 6]}
           friction: {$ref: "#/$defs/triple"}
           solimp: {$ref: "#/$defs/triple"}
           solref: {$ref: "#/$defs/pair"}
