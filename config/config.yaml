@@ -32,12 +32,12 @@ body:
   leg:
     thigh_range: [-1.0, 0.7]        # rad (published)
     shin_range: [-1.2, 0.87]        # rad (published)
-    thigh_damping: 0.2              # N m s/rad; design pass (published 1.5, sized for 12 kN muscles)
-    shin_damping: 0.1               # design pass (published 1.0)
-    thigh_stiffness: 80.0           # N m/rad; design pass: passive joint spring, sized to the muscles
-    shin_stiffness: 80.0
-    thigh_springref: -0.4           # rad; design pass: spring rest biased toward the side the
-    shin_springref: 0.2             # rad; single hip muscle (M1) must reach (see README)
+    thigh_damping: 6.0              # N m s/rad; design pass 2 (docs/design.md; authors' final 10)
+    shin_damping: 4.0               # design pass 2 (authors' final 8)
+    thigh_stiffness: 240.0          # N m/rad; design pass 2: passive joint spring that keeps the
+    shin_stiffness: 240.0           # muscles' random postures inside the task box
+    thigh_springref: -0.55          # rad; design pass 2: spring rest at the task box's centre
+    shin_springref: 0.225           # rad
     armature: 0.01                  # kg m^2; design pass (published 0.1)
     solimplimit: [0.0, 0.8, 0.03]
     solreflimit: [0.02, 1.0]
