@@ -1,4 +1,4 @@
-"""Shared fixtures: the study config and the compiled bodies (each case compiled once)."""
+"""Shared fixtures: the study config (raw and typed) and the compiled bodies (each case once)."""
 
 from __future__ import annotations
 
@@ -7,11 +7,19 @@ from pathlib import Path
 
 import pytest
 
-from g2p.body import CASES, load_case
+from g2p import settings as settings_mod
+from g2p.body import load_case
 from g2p.config import load
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG_PATH = ROOT / "config" / "config.yaml"
+
+
+def pytest_collection_modifyitems(config, items):
+    """Every test in test_pipeline.py runs the real workflow: mark it ``pipeline``."""
+    for item in items:
+        if item.path.name == "test_pipeline.py":
+            item.add_marker(pytest.mark.pipeline)
 
 
 @pytest.fixture(scope="session")
@@ -25,6 +33,12 @@ def cfg() -> dict:
     return load(CONFIG_PATH)
 
 
+@pytest.fixture(scope="session")
+def settings(cfg) -> settings_mod.Settings:
+    """The default study config as typed settings (what the library takes)."""
+    return settings_mod.from_config(cfg)
+
+
 @pytest.fixture
 def fresh_cfg(cfg) -> dict:
     """A deep copy of the default config that a test may modify."""
@@ -32,12 +46,12 @@ def fresh_cfg(cfg) -> dict:
 
 
 @pytest.fixture(scope="session")
-def bodies(cfg) -> dict:
+def bodies(settings) -> dict:
     """Every case of the config, compiled once per session."""
-    return {case: load_case(cfg, case) for case in CASES}
+    return {case: load_case(settings, case) for case in settings.cases}
 
 
-@pytest.fixture(scope="session", params=CASES)
+@pytest.fixture(scope="session", params=["air", "floor", "light", "heavy"])
 def case_body(request, bodies):
-    """Parametrized over the cases: (case name, compiled Body)."""
+    """Parametrized over the default config's cases: (case name, compiled Body)."""
     return request.param, bodies[request.param]

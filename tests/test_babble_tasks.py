@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from g2p.babble import babble_activations, n_steps
-from g2p.config import rng
+from g2p.config import ConfigError, rng
 from g2p.layout import LEGS, N_JOINTS, N_MUSCLES
 from g2p.sim import run_open_loop
 from g2p.tasks import DIAGONAL_PHASE, TASKS, Desired, cyclical, desired, p2p
@@ -97,8 +99,8 @@ def test_babble_first_step_drawn_and_bad_steps():
 
 
 @pytest.fixture(scope="module")
-def cyc(cfg) -> Desired:
-    return cyclical(cfg["task"]["cyclical"], DT)
+def cyc(settings) -> Desired:
+    return cyclical(settings.task.cyclical, DT)
 
 
 def _col(leg: str, joint: int) -> int:
@@ -188,8 +190,8 @@ def test_cyclical_derivatives(cyc, cfg):
     np.testing.assert_allclose(cyc.ddq[1:-1], (cyc.dq[2:] - cyc.dq[:-2]) / (2 * DT), atol=1e-9)
 
 
-def test_cyclical_uses_config(cfg):
-    c = dict(cfg["task"]["cyclical"], frequency_hz=0.5, duration_s=4.0)
+def test_cyclical_uses_config(settings):
+    c = replace(settings.task.cyclical, frequency_hz=0.5, duration_s=4.0)
     q = cyclical(c, DT).q
     assert len(q) == 1600
     freqs = np.fft.rfftfreq(len(q), DT)
@@ -200,8 +202,8 @@ def test_cyclical_uses_config(cfg):
 
 
 @pytest.fixture(scope="module")
-def pp(cfg) -> Desired:
-    return desired("p2p", cfg["task"], DT, rng(0, "p2p", "air"))
+def pp(settings) -> Desired:
+    return desired(settings.task.p2p, DT, rng(0, "p2p", "air"))
 
 
 def _plateaus(cfg, d: Desired) -> np.ndarray:
@@ -254,33 +256,35 @@ def test_p2p_smoothing_limits_velocity(pp, cfg):
     np.testing.assert_allclose(pp.ddq[1:-1], (pp.dq[2:] - pp.dq[:-2]) / (2 * DT), atol=1e-6)
 
 
-def test_p2p_seeded(cfg, pp):
-    again = desired("p2p", cfg["task"], DT, rng(0, "p2p", "air"))
+def test_p2p_seeded(settings, pp):
+    again = desired(settings.task.p2p, DT, rng(0, "p2p", "air"))
     np.testing.assert_array_equal(again.q, pp.q)
-    other = desired("p2p", cfg["task"], DT, rng(1, "p2p", "air"))
+    other = desired(settings.task.p2p, DT, rng(1, "p2p", "air"))
     assert not np.allclose(other.q, pp.q)
 
 
-def test_p2p_without_smoothing_is_steps(cfg):
-    c = dict(cfg["task"]["p2p"], smoothing_s=0.0, n_targets=4, duration_s=1.0)
+def test_p2p_without_smoothing_is_steps(settings):
+    c = replace(settings.task.p2p, smoothing_s=0.0, n_targets=4, duration_s=1.0)
     d = p2p(c, DT, np.random.default_rng(0))
     assert len(np.unique(d.q[:, 0])) == 4
     assert len(d) == 400
 
 
-def test_desired_dispatch(cfg, cyc):
-    d = desired("cyclical", cfg["task"], DT, None)
+def test_desired_dispatch(settings, cyc):
+    d = desired(settings.task["cyclical"], DT, None)
     np.testing.assert_array_equal(d.q, cyc.q)
     assert TASKS == ("cyclical", "p2p")
 
 
-def test_unknown_task_raises(cfg):
-    with pytest.raises(ValueError) as err:
-        desired("walk", cfg["task"], DT, None)
+def test_unknown_task_raises(settings):
+    with pytest.raises(ConfigError) as err:
+        settings.task["walk"]
     for name in ("walk", "cyclical", "p2p"):
         assert name in str(err.value)
+    with pytest.raises(ValueError, match="unknown task"):
+        desired("walk", DT, None)
 
 
-def test_p2p_without_rng_raises(cfg):
+def test_p2p_without_rng_raises(settings):
     with pytest.raises(ValueError, match="rng"):
-        desired("p2p", cfg["task"], DT, None)
+        desired(settings.task.p2p, DT, None)

@@ -8,8 +8,9 @@ import mujoco
 import numpy as np
 import pytest
 
+from g2p import settings as settings_mod
 from g2p.babble import babble_activations, n_steps
-from g2p.body import CASES, Body, build, load_case
+from g2p.body import Body, build, load_case
 from g2p.layout import JOINT_NAMES, LEGS, MUSCLES_PER_LEG, N_JOINTS, N_MUSCLES
 
 VISUAL = ("neck", "head", "tail")
@@ -41,16 +42,16 @@ def test_structure(case_body, cfg):
     assert m.nu == N_MUSCLES == 12
     assert m.ntendon == 12
     assert m.nsensor == 4
-    assert b.dt == pytest.approx(0.0025) and m.opt.timestep == cfg["body"]["timestep"]
+    assert b.dt == m.opt.timestep == cfg["body"]["timestep"]
     assert m.opt.gravity[2] == pytest.approx(-cfg["body"]["gravity"])
     # all actuators are muscles on tendons, in leg order, 3 per leg
     assert (m.actuator_dyntype == mujoco.mjtDyn.mjDYN_MUSCLE).all()
     assert (m.actuator_gaintype == mujoco.mjtGain.mjGAIN_MUSCLE).all()
     assert (m.actuator_trntype == mujoco.mjtTrn.mjTRN_TENDON).all()
     names = [m.actuator(i).name for i in range(m.nu)]
-    assert names == [f"{leg}_{k}" for leg in LEGS for k in range(MUSCLES_PER_LEG)]
+    assert names == [f"{leg}_muscle{k}" for leg in LEGS for k in range(MUSCLES_PER_LEG)]
     tendon_names = [m.tendon(int(m.actuator_trnid[i, 0])).name for i in range(m.nu)]
-    assert tendon_names == [f"T_{leg.upper()}_M{k}" for leg in LEGS for k in range(3)]
+    assert tendon_names == [f"{leg}_tendon{k}" for leg in LEGS for k in range(3)]
     # touch sensors at each foot, layout leg order
     assert (m.sensor_type == mujoco.mjtSensor.mjSENS_TOUCH).all()
     sites = [m.site(int(m.sensor_objid[i])).name for i in range(m.nsensor)]
@@ -144,8 +145,6 @@ def test_torso_mass_from_density(case_body, cfg):
         lx, ly, lz = cfg["body"]["load"]["half_size"]
         load = cfg["cases"][b.case]["load_density"] * 8 * lx * ly * lz
     assert m.body_mass[m.body("torso").id] == pytest.approx(torso_box + visual + load, rel=1e-9)
-    assert cfg["body"]["visual_density"] == 10
-    assert torso_box == pytest.approx(5.0)
 
 
 def test_total_mass_is_density_times_volume(case_body, cfg):
@@ -212,7 +211,8 @@ def test_muscle_lengthranges(case_body):
 def test_lengthrange_scales_with_gear(fresh_cfg, bodies):
     fresh_cfg["body"]["muscle"]["gear"] = 2.0
     fresh_cfg["body"]["muscle"]["force"] = 60.0
-    b2 = build(fresh_cfg["body"], fresh_cfg["cases"], "air")
+    s = settings_mod.from_config(fresh_cfg)
+    b2 = build(s.body, s.case("air"))
     np.testing.assert_allclose(b2.model.actuator_gear[:, 0], 2.0)
     np.testing.assert_allclose(b2.model.actuator_gainprm[:, 2], 60.0)
     gear0 = bodies["air"].model.actuator_gear[0, 0]
@@ -234,17 +234,51 @@ def test_simulates_without_warnings(case_body):
     assert d.time == pytest.approx(len(act) * dt)
 
 
-def test_load_case_is_cached(cfg, bodies):
-    assert load_case(cfg, "floor") is bodies["floor"]
+def test_load_case_is_cached(settings, bodies):
+    assert load_case(settings, "floor") is bodies["floor"]
 
 
-def test_unknown_case_raises(cfg):
+def test_unknown_case_raises(settings):
     with pytest.raises(ValueError) as err:
-        load_case(cfg, "moon")
+        load_case(settings, "moon")
     msg = str(err.value)
     assert "moon" in msg
-    for c in CASES:
+    for c in settings.cases:
         assert c in msg
+
+
+def test_state_accessors_read_the_named_joints(bodies):
+    # the accessors' slices, against MuJoCo's own name lookup of every joint
+    for b in bodies.values():
+        m = b.model
+        d = mujoco.MjData(m)
+        d.qpos[:] = np.arange(m.nq) * 0.01 + 0.1
+        d.qvel[:] = -np.arange(m.nv) * 0.02
+        state = np.empty(mujoco.mj_stateSize(m, mujoco.mjtState.mjSTATE_PHYSICS))
+        mujoco.mj_getState(m, d, state, mujoco.mjtState.mjSTATE_PHYSICS)
+        row = np.concatenate([[0.0], state])  # time first, as in the trial records
+        by_name = [d.joint(n).qpos[0] for n in JOINT_NAMES]
+        np.testing.assert_array_equal(b.leg_angles(row), by_name)
+        np.testing.assert_array_equal(d.qpos[b.qpos_legs], by_name)
+        np.testing.assert_array_equal(b.leg_velocities(row), [d.joint(n).qvel[0]
+                                                             for n in JOINT_NAMES])
+        z = b.torso_height(row[None])
+        expect = b.start_height + d.joint("rootz").qpos[0] if b.on_floor else 0.0
+        assert z.shape == (1,) and z[0] == pytest.approx(expect)
+        sensors = [m.sensor(f"{leg}_touch").adr[0] for leg in LEGS]
+        assert list(range(m.nsensor))[b.touch] == sensors
+
+
+def test_new_case_is_a_config_entry(fresh_cfg, bodies):
+    # a case the code has never heard of: the floor at half gravity's load density, say
+    fresh_cfg["cases"]["moon"] = {"fixed": False, "floor": True, "load_density": 500}
+    fresh_cfg["curricula"]["moonwalk"] = ["air", "moon"]
+    from g2p.config import validate
+
+    s = settings_mod.from_config(validate(fresh_cfg))
+    b = load_case(s, "moon")
+    assert b.case == "moon" and b.on_floor
+    assert bodies["floor"].mass_kg < b.mass_kg < bodies["light"].mass_kg
 
 
 def test_case_names_in_model(bodies):

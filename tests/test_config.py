@@ -18,6 +18,7 @@ from g2p.config import (
     configurations,
     deep_merge,
     load,
+    load_schema,
     rng,
     validate,
 )
@@ -25,8 +26,6 @@ from g2p.config import (
 
 def test_default_config_validates(cfg):
     assert validate(copy.deepcopy(cfg)) == cfg
-    assert cfg["body"]["timestep"] == 0.0025
-    assert set(cfg["cases"]) == {"air", "floor", "light", "heavy"}
 
 
 def _raises(cfg: dict, *needles: str) -> str:
@@ -80,9 +79,15 @@ def test_curriculum_names_undefined_case(fresh_cfg):
     _raises(fresh_cfg, "curricula.E2H", "heavy", "air", "floor", "light")
 
 
-def test_unknown_case_key(fresh_cfg):
+def test_a_new_case_is_a_config_entry(fresh_cfg):
     fresh_cfg["cases"]["moon"] = {"fixed": True, "floor": False, "load_density": None}
-    _raises(fresh_cfg, "cases", "moon")
+    fresh_cfg["curricula"]["E2M"] = ["air", "moon"]
+    validate(fresh_cfg)
+    fresh_cfg["cases"]["moon"]["gravity"] = 1.6  # what a case cannot set
+    _raises(fresh_cfg, "cases.moon", "gravity", "fixed", "floor", "load_density")
+    del fresh_cfg["cases"]["moon"]["gravity"]
+    fresh_cfg["cases"]["the moon"] = fresh_cfg["cases"].pop("moon")
+    _raises(fresh_cfg, "cases", "the moon")
 
 
 def test_unknown_task(fresh_cfg):
@@ -311,3 +316,33 @@ def test_design_files_validate(config_path):
     assert files, "no design candidate files"
     for f in files:
         load(config_path, f)
+
+
+@pytest.mark.parametrize(("path", "value", "needles"), [
+    (("feedback", "kp"), float("nan"), ["feedback.kp", "NaN", "finite"]),
+    (("ann", "lr"), float("inf"), ["ann.lr", "infinite", "finite"]),
+    (("body", "integrator"), "Verlet", ["body.integrator", "'Verlet'", "RK4", "implicitfast"]),
+    (("babble", "duration_s"), -1, ["babble.duration_s", "-1", "> 0"]),
+    (("learn", "refinements"), 2.5, ["learn.refinements", "2.5", "integer"]),
+    (("body", "torso", "half_size"), [0.5, 0.25], ["body.torso.half_size", "at least 3"]),
+    (("study", "tasks"), ["walk"], ["study.tasks.0", "'walk'", "cyclical", "p2p"]),
+    (("babble", "duraton_s"), 5, ["babble", "duraton_s", "duration_s", "switch_rate_hz"]),
+], ids=["nan", "inf", "enum", "bound", "type", "length", "task", "typo"])
+def test_bad_config_message_names_key_value_and_allowed(fresh_cfg, path, value, needles):
+    d = fresh_cfg
+    for k in path[:-1]:
+        d = d[k]
+    d[path[-1]] = value
+    msg = _raises(fresh_cfg, *needles)
+    assert len(msg.splitlines()) <= 3 and len(msg) < 400, msg
+
+
+def test_schema_vocabularies_match_the_code():
+    from g2p.settings import TASKS
+
+    schema = load_schema()
+    study = schema["properties"]["study"]["properties"]
+    assert tuple(study["tasks"]["items"]["enum"]) == TASKS
+    ann = study["configurations"]["items"]["properties"]["ann"]["enum"]
+    assert tuple(ann) == ANNS
+    assert tuple(schema["properties"]["task"]["required"]) == TASKS

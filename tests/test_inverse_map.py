@@ -7,6 +7,7 @@ import pytest
 import torch
 
 from g2p import inverse_map as im
+from g2p.config import ConfigError
 from g2p.inverse_map import (
     InverseMap,
     NetSpec,
@@ -136,7 +137,8 @@ def test_hybrid_sees_all_feet_but_only_its_leg():
 
 
 def test_hybrid_without_tactile_raises():
-    with pytest.raises(ValueError, match=r"ann 'hybrid' needs tactile input \(tactile=True\)"):
+    # the same check, and the same error type, as the config's (Configuration)
+    with pytest.raises(ConfigError, match=r"ann 'hybrid' needs tactile input \(tactile: true\)"):
         spec("hybrid", False)
 
 

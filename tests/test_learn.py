@@ -3,28 +3,38 @@
 from __future__ import annotations
 
 import copy
+import re
 
 import numpy as np
 import pytest
 
 from g2p import learn, perform
+from g2p import settings as settings_mod
+from g2p.body import build, load_case
 from g2p.config import Configuration
+from g2p.controller import load_affine
 from g2p.io import save_npz
-from g2p.jobs import load_affine
+
+SHORT_REFINEMENTS = 1
+SHORT_TASK_S = 1.0
 
 
-@pytest.fixture(scope="module")
-def short_cfg(cfg) -> dict:
-    """Tiny durations: 2 s babbling, 1 s tasks, one refinement, a two-case curriculum."""
+def _short(cfg: dict) -> dict:
     c = copy.deepcopy(cfg)
     c["babble"]["duration_s"] = 2.0
-    c["task"]["cyclical"]["duration_s"] = 1.0
-    c["task"]["p2p"]["duration_s"] = 1.0
-    c["learn"]["refinements"] = 1
+    c["task"]["cyclical"]["duration_s"] = SHORT_TASK_S
+    c["task"]["p2p"]["duration_s"] = SHORT_TASK_S
+    c["learn"]["refinements"] = SHORT_REFINEMENTS
     c["ann"]["epochs_babble"] = 3
     c["ann"]["epochs_refine"] = 2
     c["curricula"] = {"short": ["air", "floor"]}
     return c
+
+
+@pytest.fixture(scope="module")
+def short_cfg(cfg) -> settings_mod.Settings:
+    """Tiny durations: 2 s babbling, 1 s tasks, one refinement, a two-case curriculum."""
+    return settings_mod.from_config(_short(cfg))
 
 
 @pytest.fixture(scope="module")
@@ -42,7 +52,7 @@ def test_short_curriculum_records_forward_and_backward(best_run, short_cfg):
     assert [a.case for a in r.backward] == ["air", "floor"]
     errors = [a.rmse_rad for a in r.forward + r.backward]
     assert all(np.isfinite(e) and e > 0 for e in errors)
-    n = int(round(short_cfg["task"]["cyclical"]["duration_s"] / 0.0025))
+    n = int(round(SHORT_TASK_S / 0.0025))
     assert all(len(a.trial) == n for a in r.forward)
 
 
@@ -63,16 +73,17 @@ def test_same_seed_same_errors_other_seed_differs(best_run, short_cfg):
 
 
 def test_babbling_is_shared_by_configurations(short_cfg):
-    a = learn.babble(short_cfg, "floor", 5)
-    b = learn.babble(short_cfg, "floor", 5)
+    floor, air = load_case(short_cfg, "floor"), load_case(short_cfg, "air")
+    a = learn.babble(short_cfg, floor, 5)
+    b = learn.babble(short_cfg, floor, 5)
     np.testing.assert_array_equal(a.act, b.act)
-    assert not np.array_equal(a.act, learn.babble(short_cfg, "air", 5).act)
+    assert not np.array_equal(a.act, learn.babble(short_cfg, air, 5).act)
     # the scaling babbling is a stream of its own
     assert not np.array_equal(a.act, learn.scaling_babble(short_cfg, "short", 5).act)
 
 
 def test_samples_use_previous_touch(short_cfg):
-    trial = learn.babble(short_cfg, "floor", 1)
+    trial = learn.babble(short_cfg, load_case(short_cfg, "floor"), 1)
     X, Y = learn.samples(trial)
     np.testing.assert_array_equal(X[0, 24:], 0.0)
     np.testing.assert_allclose(X[1:, 24:], trial.touch[:-1].astype(np.float32))
@@ -80,26 +91,30 @@ def test_samples_use_previous_touch(short_cfg):
 
 
 def test_p2p_targets_repeat_within_a_case_and_differ_backward(short_cfg):
-    t1 = perform.task_trajectory(short_cfg, "p2p", "floor", 2, backward=False, dt=0.0025)
-    t2 = perform.task_trajectory(short_cfg, "p2p", "floor", 2, backward=False, dt=0.0025)
-    tb = perform.task_trajectory(short_cfg, "p2p", "floor", 2, backward=True, dt=0.0025)
+    p2p = short_cfg.task.p2p
+    t1 = perform.task_trajectory(p2p, "floor", 2, backward=False, dt=0.0025)
+    t2 = perform.task_trajectory(p2p, "floor", 2, backward=False, dt=0.0025)
+    tb = perform.task_trajectory(p2p, "floor", 2, backward=True, dt=0.0025)
     np.testing.assert_array_equal(t1.q, t2.q)
     assert not np.array_equal(t1.q, tb.q)
 
 
-def test_diverging_attempt_names_case_and_refinement(short_cfg, best_run):
-    W = np.full((12, 28), 1e9)  # absurd map: activations pinned, then a huge kick
-    bad = copy.deepcopy(short_cfg)
-    bad["body"]["muscle"]["force"] = 1e9
-    from g2p.body import _cached
-
-    _cached.cache_clear()
+def test_diverging_attempt_names_case_and_refinement(cfg):
+    """A body that blows up: the learning loop's own label (case, refinement) is in the error."""
+    c = _short(cfg)
+    c["body"]["muscle"]["force"] = 1e9
+    c["body"]["muscle"]["gear"] = 1e6
+    bad = settings_mod.from_config(c)
     conf = Configuration(feedback=True, tactile=False, ann="multi")
-    target = perform.task_trajectory(bad, "cyclical", "floor", 0, backward=False, dt=0.0025)
-    with pytest.raises(perform.DivergedError, match=r"floor.*step \d+"):
-        perform.attempt(bad, W, np.zeros(12), conf, "floor", target,
-                        "cyclical attempt, case 'floor' refinement 3")
-    _cached.cache_clear()
+    healthy = settings_mod.from_config(_short(cfg))
+    babblings = {c: learn.babble(healthy, load_case(healthy, c), 0) for c in ("air", "floor")}
+    with pytest.raises(perform.DivergedError) as err:
+        learn.run_curriculum(bad, "short", "cyclical", conf, 0, babblings=babblings,
+                             scale=np.ones(28))
+    msg = str(err.value)
+    # the first attempt the loop makes is after air's babbling: refinement 1
+    assert "case 'air'" in msg and "refinement 1" in msg and re.search(r"step \d+", msg), msg
+    build.cache_clear()
 
 
 def test_hybrid_needs_tactile():
@@ -130,7 +145,6 @@ def test_exported_map_of_another_run_is_refused(tmp_path):
 def test_open_loop_attempt_equals_the_closed_loop(short_cfg, case):
     """Without feedback and touch an attempt runs open loop: the same trial, bitwise, as
     stepping the same affine controller in the Python loop."""
-    from g2p import body as body_mod
     from g2p.controller import AffineController
     from g2p.sim import run_closed_loop
 
@@ -138,10 +152,10 @@ def test_open_loop_attempt_equals_the_closed_loop(short_cfg, case):
     b = np.full(12, 0.4)  # some activations leave [0, 1]: both paths must clamp alike
     b[:3] = [1.3, -0.2, 0.5]
     conf = Configuration(feedback=False, tactile=False, ann="multi")
-    target = perform.task_trajectory(short_cfg, "cyclical", case, 0, backward=False,
+    target = perform.task_trajectory(short_cfg.task.cyclical, case, 0, backward=False,
                                      dt=0.0025)
-    fast = perform.attempt(short_cfg, W, b, conf, case, target, "test")
-    body = body_mod.load_case(short_cfg, case)
+    body = load_case(short_cfg, case)
+    fast = perform.attempt(body, W, b, conf, short_cfg.feedback, target, "test")
     ctl = AffineController(W, b, target.q, target.dq, target.ddq, body.dt, False,
                            (0.0, 0.0, 0.0), False)
     slow = run_closed_loop(body, ctl.step, len(target))

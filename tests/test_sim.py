@@ -9,6 +9,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from g2p import settings as settings_mod
 from g2p.babble import babble_activations, n_steps
 from g2p.body import build
 from g2p.layout import N_JOINTS, N_LEGS, N_MUSCLES, TRIAL_COLS
@@ -177,7 +178,8 @@ def test_hold_postures_matches_open_loop(bodies):
 def _diverging_body(cfg: dict, **muscle) -> object:
     c = copy.deepcopy(cfg)
     c["body"]["muscle"].update(muscle)
-    return build(c["body"], c["cases"], "floor")
+    s = settings_mod.from_config(c)
+    return build(s.body, s.case("floor"))
 
 
 def _assert_divergence_message(err: SimulationError, n: int) -> None:
@@ -210,7 +212,8 @@ def test_divergence_raises_closed_loop(cfg):
 def test_divergence_large_timestep(cfg):
     c = copy.deepcopy(cfg)
     c["body"]["timestep"] = 0.5
-    b = build(c["body"], c["cases"], "floor")
+    s = settings_mod.from_config(c)
+    b = build(s.body, s.case("floor"))
     with pytest.raises(SimulationError, match=r"case 'floor'.*step \d+"):
         run_open_loop(b, np.full((50, N_MUSCLES), 0.5))
 

@@ -14,6 +14,7 @@ import numpy as np
 from g2p.babble import babble_activations, n_steps
 from g2p.body import Body
 from g2p.layout import N_LEGS, N_MUSCLES
+from g2p.settings import Audit, Babble, Cyclical
 from g2p.sim import hold_postures, run_open_loop
 
 
@@ -55,20 +56,20 @@ def free_postures(q: np.ndarray, body: Body, margin: float) -> np.ndarray:
     return ((q > lo + margin) & (q < hi - margin)).all(axis=1)
 
 
-def audit_case(body: Body, audit_cfg: dict, babble_cfg: dict, task_box: dict, torso_half_z: float,
-               seed: int) -> tuple[AuditRow, np.ndarray, np.ndarray]:
+def audit_case(body: Body, settings: Audit, babbling: Babble, task_box: Cyclical,
+               torso_half_z: float, seed: int) -> tuple[AuditRow, np.ndarray, np.ndarray]:
     """Audit one case. Returns the row, the settled postures and the babbling postures."""
     rng = np.random.default_rng(seed)
     dt = body.dt
-    acts = rng.uniform(0.0, 1.0, size=(audit_cfg["n_postures"], N_MUSCLES))
-    q_hold, z = hold_postures(body, acts, n_steps(audit_cfg["hold_s"], dt))
-    babble = babble_activations(n_steps(babble_cfg["duration_s"], dt), N_MUSCLES, dt,
-                                babble_cfg["switch_rate_hz"], rng)
+    acts = rng.uniform(0.0, 1.0, size=(settings.n_postures, N_MUSCLES))
+    q_hold, z = hold_postures(body, acts, n_steps(settings.hold_s, dt))
+    babble = babble_activations(n_steps(babbling.duration_s, dt), N_MUSCLES, dt,
+                                babbling.switch_rate_hz, rng)
     trial = run_open_loop(body, babble, what="audit babbling")
-    box = (tuple(task_box["thigh_range"]), tuple(task_box["shin_range"]))
-    n = audit_cfg["grid"]
-    free = free_postures(q_hold, body, audit_cfg["limit_margin"])
-    on_floor = body.qpos_start > 0
+    box = (task_box.thigh_range, task_box.shin_range)
+    n = settings.grid
+    free = free_postures(q_hold, body, settings.limit_margin)
+    on_floor = body.on_floor
     height = float((z[free] - torso_half_z).max()) if on_floor and free.any() else 0.0
     row = AuditRow(case=body.case, total_mass_kg=body.mass_kg,
                    static_coverage=grid_coverage(q_hold, *box, n),

@@ -18,15 +18,17 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from g2p import body as body_mod
 from g2p import config as cfg_mod
+from g2p import settings
+from g2p.body import Body, load_case
 from g2p.controller import AffineController
 from g2p.layout import N_MUSCLES
+from g2p.settings import Settings
 from g2p.sim import initial_state, run_closed_loop
 from g2p.tasks import desired
 
 
-def _bare_step_us(b: body_mod.Body, act: np.ndarray) -> float:
+def _bare_step_us(b: Body, act: np.ndarray) -> float:
     """``mj_step`` alone on the same controls (MuJoCo's C rollout loop, no Python per step)."""
     s0 = initial_state(b)
     d = mujoco.MjData(b.model)
@@ -36,27 +38,26 @@ def _bare_step_us(b: body_mod.Body, act: np.ndarray) -> float:
     return (time.perf_counter() - t0) / len(act) * 1e6
 
 
-def _closed_loop(cfg: dict, b: body_mod.Body, n: int, W: np.ndarray) -> tuple[float, np.ndarray]:
-    target = desired("cyclical", cfg["task"], b.dt, None)
+def _closed_loop(s: Settings, b: Body, n: int, W: np.ndarray) -> tuple[float, np.ndarray]:
+    target = desired(s.task.cyclical, b.dt, None)
     reps = int(np.ceil(n / len(target)))
     q, dq, ddq = (np.tile(a, (reps, 1))[:n] for a in (target.q, target.dq, target.ddq))
-    fb = cfg["feedback"]
     ctl = AffineController(W, np.full(N_MUSCLES, 0.5), q, dq, ddq, b.dt, True,
-                           (fb["kp"], fb["ki"], fb["kd"]), True)
+                           s.feedback.gains, True)
     t0 = time.perf_counter()
     trial = run_closed_loop(b, ctl.step, n, what="benchmark")
     return (time.perf_counter() - t0) / n * 1e6, trial.act
 
 
-def bench_steps(cfg: dict, n_steps: int = 4000, repeats: int = 7) -> dict:
+def bench_steps(s: Settings, n_steps: int = 4000, repeats: int = 7) -> dict:
     """Closed-loop step vs bare ``mj_step`` over the same trajectory (same physics work)."""
     W = np.random.default_rng(0).normal(0, 0.02, size=(N_MUSCLES, 28))
     out: dict = {"mj_step_us": {}, "closed_loop_step_us": {}, "ratio": {}}
-    for case in cfg["cases"]:
-        b = body_mod.load_case(cfg, case)
+    for case in s.cases:
+        b = load_case(s, case)
         bare, closed = [], []
         for _ in range(repeats):  # interleaved so drifts in machine load hit both alike
-            us, act = _closed_loop(cfg, b, n_steps, W)
+            us, act = _closed_loop(s, b, n_steps, W)
             closed.append(us)
             bare.append(_bare_step_us(b, act))
         out["mj_step_us"][case] = float(np.median(bare))
@@ -65,7 +66,7 @@ def bench_steps(cfg: dict, n_steps: int = 4000, repeats: int = 7) -> dict:
     return out
 
 
-def bench_learn(cfg: dict, seed: int = 0) -> dict:
+def bench_learn(s: Settings, seed: int = 0) -> dict:
     import torch
 
     from g2p.learn import run_curriculum
@@ -73,7 +74,7 @@ def bench_learn(cfg: dict, seed: int = 0) -> dict:
     torch.set_num_threads(1)
     conf = cfg_mod.Configuration(feedback=True, tactile=True, ann="multi")
     t0 = time.perf_counter()
-    r = run_curriculum(cfg, "E2H", "cyclical", conf, seed)
+    r = run_curriculum(s, "E2H", "cyclical", conf, seed)
     return {"learn_total_s": time.perf_counter() - t0, "learn_sim_s": r.timing.sim_s,
             "learn_train_s": r.timing.train_s, "configuration": conf.name,
             "backward_rmse_deg": {a.case: float(np.degrees(a.rmse_rad)) for a in r.backward}}
@@ -85,8 +86,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--learn", action="store_true", help="benchmark one whole curriculum")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     args = ap.parse_args(argv)
-    cfg = cfg_mod.load(*args.config)
-    res = bench_learn(cfg) if args.learn else bench_steps(cfg)
+    s = settings.load(*args.config)
+    res = bench_learn(s) if args.learn else bench_steps(s)
     print(json.dumps(res, indent=None if args.json else 2))
 
 

@@ -1,33 +1,43 @@
 """The body: one parametric description of the tendon-driven quadruped, built per case.
 
-Every number comes from the config's ``body`` section; a case only toggles the root (fixed in
-``air``, free in the sagittal plane plus roll on the floor) and the load on the back. The MJCF
-text is generated, compiled once without muscles to sweep the tendon lengths over the joint
-ranges, and compiled again with each muscle's ``lengthrange`` set from that sweep (MuJoCo's
-own length-range search does not converge on this design).
+Every number comes from the config's ``body`` section (``settings.BodySettings``); a case only
+sets the root (fixed in ``air``, free in the sagittal plane plus roll on the floor), the floor
+and the load on the back. The MJCF is generated in the style of MuJoCo Menagerie and
+dm_control: named default classes for each kind of element, one builder for the two leg
+segments, one naming convention (``{leg}_{part}``: ``rb_thigh``, ``rb_hip``, ``rb_site3``,
+``rb_side1``, ``rb_tendon0``, ``rb_muscle0``, ``rb_touch``). It is compiled once without
+muscles to sweep the tendon lengths over the joint ranges, and again with each muscle's
+``lengthrange`` set from that sweep (MuJoCo's own length-range search does not converge on
+this design).
 """
 
 from __future__ import annotations
 
-import json
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import mujoco
 import numpy as np
 
-from g2p.layout import LEGS, MUSCLES_PER_LEG
-
-CASES: tuple[str, ...] = ("air", "floor", "light", "heavy")
+from g2p.layout import LEGS, MUSCLES_PER_LEG, N_JOINTS, N_LEGS
+from g2p.settings import BodySettings, Case, Settings
 
 # Legs: name -> (sign of x of the hip, sign of y of the hip). Right is -y, back is -x.
 _LEG_SIGNS = {"rb": (-1, -1), "rf": (1, -1), "lb": (-1, 1), "lf": (1, 1)}
+_VISUAL_TYPES = {"neck": "capsule", "head": "ellipsoid", "tail": "capsule"}
+_ROOT_JOINTS = (("rootx", "slide", "1 0 0"), ("rootz", "slide", "0 0 1"),
+                ("root_pitch", "hinge", "0 1 0"), ("root_roll", "hinge", "1 0 0"))
 
 
 @dataclass(frozen=True)
 class Body:
-    """A compiled case: the MuJoCo model and where its leg joints live in qpos/qvel."""
+    """A compiled case: the MuJoCo model and where its state lives, resolved once.
+
+    The accessors read rows of MuJoCo's state vector (``mjSTATE_TIME | QPOS | QVEL | ACT``,
+    the layout of ``sim`` and ``mujoco.rollout``) through slices computed here, so the step
+    loop and the trial records never index by hand.
+    """
 
     case: str
     model: mujoco.MjModel
@@ -36,14 +46,58 @@ class Body:
     mass_kg: float
 
     @property
+    def dt(self) -> float:
+        return float(self.model.opt.timestep)
+
+    @property
+    def on_floor(self) -> bool:
+        """The root is free (the body stands on the floor), not fixed in the air."""
+        return self.qpos_start > 0
+
+    @property
     def start_height(self) -> float:
         """Height of the torso centre at the initial state (root slide z = 0)."""
         return float(self.model.body_pos[self.model.body("torso").id][2])
 
-    @property
-    def dt(self) -> float:
-        return float(self.model.opt.timestep)
+    @cached_property
+    def qpos_legs(self) -> slice:
+        """The 8 leg joint angles in ``MjData.qpos``, layout order."""
+        return slice(self.qpos_start, self.qpos_start + N_JOINTS)
 
+    @cached_property
+    def touch(self) -> slice:
+        """The 4 foot touch readings in ``MjData.sensordata``, layout leg order."""
+        return slice(0, N_LEGS)
+
+    @cached_property
+    def _state_q(self) -> slice:
+        return slice(1 + self.qpos_start, 1 + self.qpos_start + N_JOINTS)
+
+    @cached_property
+    def _state_dq(self) -> slice:
+        start = 1 + self.model.nq + self.qvel_start
+        return slice(start, start + N_JOINTS)
+
+    @cached_property
+    def _state_z(self) -> int | None:
+        return 1 + int(self.model.joint("rootz").qposadr[0]) if self.on_floor else None
+
+    def leg_angles(self, states: np.ndarray) -> np.ndarray:
+        """(..., 8) leg joint angles of state rows (..., state size)."""
+        return states[..., self._state_q]
+
+    def leg_velocities(self, states: np.ndarray) -> np.ndarray:
+        """(..., 8) leg joint velocities of state rows."""
+        return states[..., self._state_dq]
+
+    def torso_height(self, states: np.ndarray) -> np.ndarray:
+        """(...,) height of the torso centre of state rows (0 where the root is fixed)."""
+        if self._state_z is None:
+            return np.zeros(states.shape[:-1])
+        return self.start_height + states[..., self._state_z]
+
+
+# --- MJCF ---------------------------------------------------------------------------------------
 
 def _fmt(v) -> str:
     if np.isscalar(v):
@@ -58,121 +112,133 @@ def _sub(parent: ET.Element, tag: str, **attrs) -> ET.Element:
     return el
 
 
-def case_spec(cases_cfg: dict, case: str) -> dict:
-    """The config entry of one case, with a clear error for an unknown name."""
-    if case not in cases_cfg:
-        raise ValueError(f"unknown case {case!r}; allowed: {sorted(cases_cfg)}")
-    return cases_cfg[case]
+def _defaults(root: ET.Element, body: BodySettings) -> None:
+    """The main defaults (every joint, geom, tendon) and one named class per kind of element."""
+    leg, contact = body.leg, body.contact
+    default = _sub(root, "default")
+    _sub(default, "joint", armature=leg.armature, limited="true", solimplimit=leg.solimplimit,
+         solreflimit=leg.solreflimit)
+    _sub(default, "geom", conaffinity="0", condim=str(contact.condim), contype="1",
+         density=body.density, friction=contact.friction, solimp=contact.solimp,
+         solref=contact.solref, rgba="0.8 0.6 0.4 1")
+    _sub(default, "tendon", stiffness=leg.tendon_stiffness, width="0.006")
+    classes = {
+        "root": ("joint", dict(limited="false", armature=body.root.armature,
+                               damping=body.root.damping, stiffness="0")),
+        "leg_joint": ("joint", dict(type="hinge", axis="0 1 0")),
+        "visual": ("geom", dict(density=body.visual_density, contype="0")),
+        "wrap": ("geom", dict(type="cylinder", zaxis="0 1 0", size=[leg.wrap_radius,
+                                                                     leg.wrap_half_length],
+                              rgba="1 1 1 .5", contype="0")),
+        "limb": ("geom", dict(type="capsule", size=[leg.limb_radius])),
+        "site": ("site", dict(size="0.01")),
+        "sidesite": ("site", dict(size="0.01", group="1")),
+    }
+    for name, (tag, attrs) in classes.items():
+        _sub(_sub(default, "default", class_=name), tag, **attrs)
 
 
-def build_mjcf(body: dict, case_cfg: dict, lengthranges: np.ndarray | None = None) -> str:
+def _segment(parent: ET.Element, leg: str, part: str, pos, joint_range, damping, stiffness,
+             springref, wrap: str, end, sidesites, first_side: int, sites, first_site: int,
+             rgba: str | None = None, foot_touch: tuple[float, float] | None = None
+             ) -> ET.Element:
+    """One leg segment (thigh or shin): hinge, wrapping cylinder, limb, foot, tendon sites."""
+    seg = _sub(parent, "body", name=f"{leg}_{part}", pos=pos)
+    _sub(seg, "joint", class_="leg_joint", name=f"{leg}_{part}", range=joint_range,
+         damping=damping, stiffness=stiffness, springref=springref)
+    _sub(seg, "geom", class_="wrap", name=f"{leg}_{wrap}")
+    _sub(seg, "geom", class_="limb", name=f"{leg}_{part}", fromto=[0, 0, 0, end[0], 0, end[1]],
+         **({"rgba": rgba} if rgba else {}))
+    if foot_touch is not None:  # the touch sensor's site at the tip of the shin
+        _sub(seg, "site", name=f"{leg}_foot", type="capsule", pos=[end[0], 0, end[1]],
+             zaxis=[end[0], 0, end[1]], size=foot_touch, rgba="0 1 0 .2")
+    for i, p in enumerate(sidesites, start=first_side):
+        _sub(seg, "site", class_="sidesite", name=f"{leg}_side{i}", pos=[p[0], 0, p[1]])
+    for i, p in enumerate(sites, start=first_site):
+        _sub(seg, "site", class_="site", name=f"{leg}_site{i}", pos=[p[0], 0, p[1]])
+    return seg
+
+
+def _leg(torso: ET.Element, tendons: ET.Element, sensors: ET.Element, body: BodySettings,
+         leg: str) -> None:
+    """One leg: torso sites, thigh and shin segments, its three tendons and its touch sensor."""
+    g = body.leg
+    sx, sy = _LEG_SIGNS[leg]
+    hip = np.array([sx * body.hip.x, sy * body.hip.y, 0.0])
+    for i, off in enumerate(g.torso_sites):
+        _sub(torso, "site", class_="site", name=f"{leg}_site{i}",
+             pos=hip + np.array([off[0], 0, off[1]]))
+    n_torso, n_thigh = len(g.torso_sites), len(g.thigh_sites)
+    thigh = _segment(torso, leg, "thigh", hip, g.thigh_range, g.thigh_damping,
+                     g.thigh_stiffness, g.thigh_springref, "hip", g.knee, g.thigh_sidesites, 0,
+                     g.thigh_sites, n_torso)
+    _segment(thigh, leg, "shin", [g.knee[0], 0, g.knee[1]], g.shin_range, g.shin_damping,
+             g.shin_stiffness, g.shin_springref, "knee", g.foot, g.shin_sidesites,
+             len(g.thigh_sidesites), g.shin_sites, n_torso + n_thigh, rgba="0.9 0.6 0.6 1",
+             foot_touch=g.touch_size)
+    for k, path in enumerate(g.tendon_paths):
+        sp = _sub(tendons, "spatial", name=f"{leg}_tendon{k}")
+        for el in path:
+            if el.startswith("S"):
+                _sub(sp, "site", site=f"{leg}_site{el[1:]}")
+            else:  # "HIP:0" / "KNEE:3": wrap around a joint cylinder via a side site
+                geom, side = el.split(":")
+                _sub(sp, "geom", geom=f"{leg}_{geom.lower()}", sidesite=f"{leg}_side{side}")
+    _sub(sensors, "touch", name=f"{leg}_touch", site=f"{leg}_foot")
+
+
+def build_mjcf(body: BodySettings, case: Case, lengthranges: np.ndarray | None = None,
+               torso_height: float | None = None) -> str:
     """MJCF text of the quadruped for one case.
 
-    ``body`` is the config's ``body`` section; ``case_cfg`` one entry of ``cases``. Without
-    ``lengthranges`` the muscles are left out (used to sweep the tendon lengths).
+    Without ``lengthranges`` the muscles are left out (used to sweep the tendon lengths);
+    ``torso_height`` overrides the config's (the floor cases start with the feet on the floor).
     """
-    leg = body["leg"]
-    torso = body["torso"]
-    mus = body["muscle"]
-    root = ET.Element("mujoco", model=f"g2p_quadruped_{case_cfg['name']}")
+    root = ET.Element("mujoco", model=f"g2p_quadruped_{case.name}")
     _sub(root, "compiler", angle="radian", inertiafromgeom="true")
-    _sub(root, "option", timestep=body["timestep"], gravity=[0, 0, -body["gravity"]],
-         integrator=body["integrator"])
-    default = _sub(root, "default")
-    _sub(default, "joint", armature=leg["armature"], limited="true",
-         solimplimit=leg["solimplimit"], solreflimit=leg["solreflimit"])
-    _sub(default, "geom", conaffinity="0", condim=str(body["contact"]["condim"]), contype="1",
-         density=body["density"],
-         friction=body["contact"]["friction"], solimp=body["contact"]["solimp"],
-         solref=body["contact"]["solref"], rgba="0.8 0.6 0.4 1")
-    _sub(default, "tendon", stiffness=leg["tendon_stiffness"], width="0.006")
+    _sub(root, "option", timestep=body.timestep, gravity=[0, 0, -body.gravity],
+         integrator=body.integrator)
+    _defaults(root, body)
     world = _sub(root, "worldbody")
     _sub(world, "light", directional="true", pos="0 0 3", dir="0 0 -1")
-    if case_cfg["floor"]:
+    if case.floor:
         _sub(world, "geom", name="floor", type="plane", size="40 40 40", conaffinity="1",
              rgba="0.8 0.9 0.8 1")
 
-    half = torso["half_size"]
-    t = _sub(world, "body", name="torso", pos=[0, 0, torso["height"]])
-    if not case_cfg["fixed"]:
-        for name, typ, axis in (("rootx", "slide", "1 0 0"), ("rootz", "slide", "0 0 1"),
-                                ("root_pitch", "hinge", "0 1 0"), ("root_roll", "hinge", "1 0 0")):
-            _sub(t, "joint", name=name, type=typ, axis=axis, limited="false",
-                 armature=body["root"]["armature"], damping=body["root"]["damping"],
-                 stiffness="0")
+    half = body.torso.half_size
+    height = body.torso.height if torso_height is None else torso_height
+    t = _sub(world, "body", name="torso", pos=[0, 0, height])
+    if not case.fixed:
+        for name, typ, axis in _ROOT_JOINTS:
+            _sub(t, "joint", class_="root", name=name, type=typ, axis=axis)
     _sub(t, "geom", name="torso", type="box", size=half)
-    for part, typ in (("neck", "capsule"), ("head", "ellipsoid"), ("tail", "capsule")):
-        v = body["visual"][part]
-        sign = 1.0 if v["end"] == "front" else -1.0
-        _sub(t, "geom", name=part, type=typ, density=body["visual_density"],
-             axisangle=[0, 1, 0, v["pitch"]], pos=[sign * (half[0] + v["x"]), 0, v["z"]],
-             size=v["size"], contype="0")
-    load = case_cfg.get("load_density")
-    if load:
-        lh = body["load"]["half_size"]
-        _sub(t, "geom", name="load", type="box", size=lh, density=load,
+    for part, typ in _VISUAL_TYPES.items():
+        v = getattr(body.visual, part)
+        sign = 1.0 if v.end == "front" else -1.0
+        _sub(t, "geom", class_="visual", name=part, type=typ, axisangle=[0, 1, 0, v.pitch],
+             pos=[sign * (half[0] + v.x), 0, v.z], size=v.size)
+    if case.load_density:
+        lh = body.load.half_size
+        _sub(t, "geom", name="load", type="box", size=lh, density=case.load_density,
              pos=[0, 0, half[2] + lh[2]], rgba="0.4 0.4 0.9 1")
 
     tendons = _sub(root, "tendon")
     sensors = _sub(root, "sensor")
-    hips = body["hip"]
-    r_wrap = leg["wrap_radius"]
-    h_wrap = leg["wrap_half_length"]
-    r_limb = leg["limb_radius"]
-    for name in LEGS:
-        sx, sy = _LEG_SIGNS[name]
-        hip = np.array([sx * hips["x"], sy * hips["y"], 0.0])
-        U = name.upper()
-        for i, off in enumerate(leg["torso_sites"]):
-            _sub(t, "site", name=f"S_{U}_{i}", pos=hip + np.array([off[0], 0, off[1]]),
-                 size="0.01")
-        th = _sub(t, "body", name=f"{name}_thigh", pos=hip)
-        _sub(th, "joint", name=f"{name}_thigh", type="hinge", axis="0 1 0",
-             range=leg["thigh_range"], damping=leg["thigh_damping"],
-             stiffness=leg["thigh_stiffness"], springref=leg["thigh_springref"])
-        _sub(th, "geom", name=f"{U}_HIP", type="cylinder", zaxis="0 1 0",
-             size=[r_wrap, h_wrap], rgba="1 1 1 .5", contype="0")
-        knee = leg["knee"]
-        _sub(th, "geom", name=f"{name}_thigh", type="capsule",
-             fromto=[0, 0, 0, knee[0], 0, knee[1]], size=[r_limb])
-        for i, p in enumerate(leg["thigh_sidesites"]):
-            _sub(th, "site", name=f"SS_{U}_{i}", pos=[p[0], 0, p[1]], size="0.01", group="1")
-        for i, p in enumerate(leg["thigh_sites"], start=3):
-            _sub(th, "site", name=f"S_{U}_{i}", pos=[p[0], 0, p[1]], size="0.01")
-        sh = _sub(th, "body", name=f"{name}_shin", pos=[knee[0], 0, knee[1]])
-        _sub(sh, "joint", name=f"{name}_shin", type="hinge", axis="0 1 0",
-             range=leg["shin_range"], damping=leg["shin_damping"],
-             stiffness=leg["shin_stiffness"], springref=leg["shin_springref"])
-        _sub(sh, "geom", name=f"{U}_KNEE", type="cylinder", zaxis="0 1 0",
-             size=[r_wrap, h_wrap], rgba="1 1 1 .5", contype="0")
-        foot = leg["foot"]
-        _sub(sh, "geom", name=f"{name}_shin", type="capsule", fromto=[0, 0, 0, foot[0], 0, foot[1]],
-             size=[r_limb], rgba="0.9 0.6 0.6 1")
-        _sub(sh, "site", name=f"{name}_foot", type="capsule", pos=[foot[0], 0, foot[1]],
-             zaxis=[foot[0], 0, foot[1]], size=leg["touch_size"], rgba="0 1 0 .2")
-        for i, p in enumerate(leg["shin_sidesites"], start=2):
-            _sub(sh, "site", name=f"SS_{U}_{i}", pos=[p[0], 0, p[1]], size="0.01", group="1")
-        for i, p in enumerate(leg["shin_sites"], start=6):
-            _sub(sh, "site", name=f"S_{U}_{i}", pos=[p[0], 0, p[1]], size="0.01")
-        for k, path in enumerate(leg["tendon_paths"]):
-            sp = _sub(tendons, "spatial", name=f"T_{U}_M{k}")
-            for el in path:
-                if el.startswith("S"):
-                    _sub(sp, "site", site=f"S_{U}_{el[1:]}")
-                else:  # "HIP:0" / "KNEE:3": wrap around a joint cylinder via a side site
-                    geom, side = el.split(":")
-                    _sub(sp, "geom", geom=f"{U}_{geom}", sidesite=f"SS_{U}_{side}")
-        _sub(sensors, "touch", name=f"touch_{name}", site=f"{name}_foot")
+    for leg in LEGS:
+        _leg(t, tendons, sensors, body, leg)
 
     if lengthranges is not None:
+        mus = body.muscle
         act = _sub(root, "actuator")
-        for idx, (name, k) in enumerate((n, k) for n in LEGS for k in range(MUSCLES_PER_LEG)):
-            _sub(act, "muscle", name=f"{name}_{k}", tendon=f"T_{name.upper()}_M{k}",
-                 gear=mus["gear"], force=mus["force"], ctrllimited="true", ctrlrange="0 1",
-                 lengthrange=lengthranges[idx] * mus["gear"], range=mus["operating_range"],
-                 timeconst=mus["timeconst"], vmax=mus["vmax"])
+        for idx, (leg, k) in enumerate((n, k) for n in LEGS for k in range(MUSCLES_PER_LEG)):
+            _sub(act, "muscle", name=f"{leg}_muscle{k}", tendon=f"{leg}_tendon{k}",
+                 gear=mus.gear, force=mus.force, ctrllimited="true", ctrlrange="0 1",
+                 lengthrange=lengthranges[idx] * mus.gear, range=mus.operating_range,
+                 timeconst=mus.timeconst, vmax=mus.vmax)
     return ET.tostring(root, encoding="unicode")
 
+
+# --- compiling a case ---------------------------------------------------------------------------
 
 def tendon_length_ranges(model: mujoco.MjModel, qpos_start: int, n_grid: int) -> np.ndarray:
     """Min and max length of every tendon over a grid of each leg's (thigh, shin) range."""
@@ -184,7 +250,7 @@ def tendon_length_ranges(model: mujoco.MjModel, qpos_start: int, n_grid: int) ->
     lengths = []
     for a in thigh:
         for b in shin:
-            d.qpos[qpos_start:qpos_start + 8] = np.tile([a, b], 4)
+            d.qpos[qpos_start:qpos_start + N_JOINTS] = np.tile([a, b], N_LEGS)
             mujoco.mj_kinematics(model, d)
             mujoco.mj_comPos(model, d)
             mujoco.mj_tendon(model, d)
@@ -193,45 +259,28 @@ def tendon_length_ranges(model: mujoco.MjModel, qpos_start: int, n_grid: int) ->
     return np.stack([lengths.min(0), lengths.max(0)], axis=1)
 
 
-def _settle_height(model: mujoco.MjModel, body: dict) -> float:
-    """Torso height at which the lowest foot at the initial posture touches the floor."""
+def _floor_start_height(body: BodySettings, case: Case) -> float:
+    """Torso height at which the lowest foot of the initial posture is ``start_clearance`` up."""
+    probe = Case(name=case.name, fixed=True, floor=False, load_density=None)
+    model = mujoco.MjModel.from_xml_string(build_mjcf(body, probe))
     d = mujoco.MjData(model)
     mujoco.mj_kinematics(model, d)
-    feet = [model.site(f"{n}_foot").id for n in LEGS]
-    lowest = min(d.site_xpos[i][2] for i in feet) - body["leg"]["limb_radius"]
-    return body["torso"]["height"] - lowest
-
-
-def build(body: dict, cases_cfg: dict, case: str) -> Body:
-    """Compile the model of one case from the parametric description."""
-    spec = dict(case_spec(cases_cfg, case), name=case)
-    body = _with_start_height(body, spec)
-    xml0 = build_mjcf(body, spec)
-    m0 = mujoco.MjModel.from_xml_string(xml0)
-    qstart = 0 if spec["fixed"] else 4
-    lr = tendon_length_ranges(m0, qstart, body["muscle"]["lengthrange_grid"])
-    model = mujoco.MjModel.from_xml_string(build_mjcf(body, spec, lr))
-    mass = float(model.body_subtreemass[model.body("torso").id])
-    return Body(case=case, model=model, qpos_start=qstart, qvel_start=qstart, mass_kg=mass)
-
-
-def _with_start_height(body: dict, spec: dict) -> dict:
-    """On the floor, start with the feet just on the ground; in air, hang at the set height."""
-    if spec["fixed"]:
-        return body
-    probe = build_mjcf(body, dict(spec, fixed=True, floor=False, load_density=None))
-    h = _settle_height(mujoco.MjModel.from_xml_string(probe), body)
-    torso = dict(body["torso"], height=h + body["torso"]["start_clearance"])
-    return dict(body, torso=torso)
+    lowest = min(d.site_xpos[model.site(f"{n}_foot").id][2] for n in LEGS) - body.leg.limb_radius
+    return body.torso.height - lowest + body.torso.start_clearance
 
 
 @lru_cache(maxsize=32)
-def _cached(body_json: str, cases_json: str, case: str) -> Body:
-    return build(json.loads(body_json), json.loads(cases_json), case)
+def build(body: BodySettings, case: Case) -> Body:
+    """Compile the model of one case (once per process: settings are hashable)."""
+    height = None if case.fixed else _floor_start_height(body, case)
+    qstart = 0 if case.fixed else len(_ROOT_JOINTS)
+    m0 = mujoco.MjModel.from_xml_string(build_mjcf(body, case, torso_height=height))
+    lr = tendon_length_ranges(m0, qstart, body.muscle.lengthrange_grid)
+    model = mujoco.MjModel.from_xml_string(build_mjcf(body, case, lr, torso_height=height))
+    mass = float(model.body_subtreemass[model.body("torso").id])
+    return Body(case=case.name, model=model, qpos_start=qstart, qvel_start=qstart, mass_kg=mass)
 
 
-def load_case(cfg: dict, case: str) -> Body:
-    """Compile (once per process) the model of ``case`` from a full config."""
-    return _cached(json.dumps(cfg["body"], sort_keys=True), json.dumps(cfg["cases"],
-                   sort_keys=True), case)
-
+def load_case(settings: Settings, case: str) -> Body:
+    """The compiled body of the case named ``case`` (unknown names raise, listing the known)."""
+    return build(settings.body, settings.case(case))

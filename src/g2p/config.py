@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,6 +26,14 @@ class ConfigError(ValueError):
     """A configuration value is missing, unknown or out of range."""
 
 
+def check_ann(ann: str, tactile: bool) -> None:
+    """The one check of an ANN structure: a known name; ``hybrid`` needs the feet's touch."""
+    if ann not in ANNS:
+        raise ConfigError(f"unknown ann {ann!r}; allowed: {list(ANNS)}")
+    if ann == "hybrid" and not tactile:
+        raise ConfigError("ann 'hybrid' needs tactile input (tactile: true)")
+
+
 @dataclass(frozen=True)
 class Configuration:
     """One level of each factor: position-error feedback, tactile input, ANN structure."""
@@ -34,10 +43,7 @@ class Configuration:
     ann: str
 
     def __post_init__(self) -> None:
-        if self.ann not in ANNS:
-            raise ConfigError(f"unknown ann {self.ann!r}; allowed: {list(ANNS)}")
-        if self.ann == "hybrid" and not self.tactile:
-            raise ConfigError("ann 'hybrid' needs tactile input (tactile: true)")
+        check_ann(self.ann, self.tactile)
 
     @property
     def name(self) -> str:
@@ -65,20 +71,78 @@ def _path(err) -> str:  # a jsonschema.ValidationError
     return ".".join(str(p) for p in err.absolute_path) or "<top level>"
 
 
+def _short(value: object, limit: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _allowed(e) -> str:
+    """What the schema allows where ``e`` (a jsonschema.ValidationError) failed, in words."""
+    v, arg = e.validator, e.validator_value
+    if v == "enum":
+        return f"one of {arg}"
+    if v == "type":
+        return f"a value of type {arg}"
+    if v in ("minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum"):
+        word = {"minimum": ">=", "maximum": "<=", "exclusiveMinimum": ">",
+                "exclusiveMaximum": "<"}[v]
+        return f"a number {word} {arg}"
+    if v in ("minItems", "maxItems"):
+        return f"a list with {'at least' if v == 'minItems' else 'at most'} {arg} items"
+    if v == "additionalProperties":
+        keys = sorted(e.schema.get("properties", {}))
+        return f"the keys {keys}" if keys else "names matching " + ", ".join(
+            e.schema.get("patternProperties", {}))
+    if v == "required":
+        return f"the keys {arg}"
+    if v == "pattern":
+        return f"a string matching {arg}"
+    if v == "uniqueItems":
+        return "a list without repeats"
+    if v == "oneOf":
+        return "one of the documented forms (see config/config.yaml)"
+    return _short(e.message, 80)
+
+
+def _not_finite(value: object, path: str = "") -> str | None:
+    """The key of the first NaN or infinite number in ``value`` (JSON schema accepts them)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return path or "<top level>"
+    items = value.items() if isinstance(value, dict) else enumerate(value) if isinstance(
+        value, list) else ()
+    for k, v in items:
+        found = _not_finite(v, f"{path}.{k}" if path else str(k))
+        if found:
+            return found
+    return None
+
+
 def validate(cfg: dict) -> dict:
-    """Check ``cfg`` against the schema and its cross-references; return it unchanged."""
+    """Check ``cfg`` against the schema and its cross-references; return it unchanged.
+
+    The one validation of the study (the workflow calls it, nothing else): the first error
+    is raised as one ConfigError naming the key, the value given and what is allowed.
+    """
     import jsonschema  # here, not at the top: jobs get a validated config and skip it
 
     validator = jsonschema.Draft202012Validator(load_schema())
     errors = sorted(validator.iter_errors(cfg), key=lambda e: list(e.absolute_path))
     if errors:
         e = errors[0]
-        allowed = ""
-        if e.validator == "enum":
-            allowed = f"; allowed: {e.validator_value}"
-        elif e.validator == "additionalProperties":
-            allowed = f"; allowed keys: {sorted(e.schema.get('properties', {}))}"
-        raise ConfigError(f"config key {_path(e)!r}: {e.message}{allowed}")
+        if e.validator == "additionalProperties":
+            extra = sorted(set(e.instance) - set(e.schema.get("properties", {})))
+            raise ConfigError(f"config key {_path(e)!r}: unknown key(s) {extra}; allowed: "
+                              f"{_allowed(e)}")
+        if e.validator == "required":
+            missing = [k for k in e.validator_value if k not in e.instance]
+            raise ConfigError(f"config key {_path(e)!r}: missing key(s) {missing}; required: "
+                              f"{e.validator_value}")
+        raise ConfigError(f"config key {_path(e)!r}: value {_short(e.instance)} is not "
+                          f"allowed; allowed: {_allowed(e)}")
+    bad = _not_finite(cfg)
+    if bad:
+        raise ConfigError(f"config key {bad!r}: value is NaN or infinite; allowed: a finite "
+                          "number")
     cases = cfg["cases"]
     for cname, order in cfg["curricula"].items():
         for c in order:

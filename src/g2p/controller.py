@@ -18,8 +18,12 @@ state vector, which costs a handful of numpy calls into preallocated buffers.
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 
+from g2p import io
 from g2p.layout import INPUT_COLS, N_JOINTS, N_KINEMATIC_INPUTS, N_LEGS, N_MUSCLES
 
 _Q = slice(0, N_JOINTS)
@@ -184,3 +188,31 @@ def reference_controls(
         acts[t] = W @ x + b
         touch_prev = np.array(touch_meas[t], dtype=np.float64)
     return acts
+
+
+# --- the exported map's file format (``affine.npz``), writer and reader side by side ---------
+
+def save_affine(path: str | Path, W: np.ndarray, b: np.ndarray, W_lsq: np.ndarray,
+                b_lsq: np.ndarray, meta: dict) -> None:
+    """The final map and the least-squares reference map of a run, with its labels."""
+    io.save_npz(path, W=W, b=b, W_lsq=W_lsq, b_lsq=b_lsq, meta=np.array(json.dumps(meta)))
+
+
+def load_affine(path: str | Path, expect: dict,
+                reference: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """The exported final map (or, with ``reference``, the least-squares reference map).
+
+    Refuses a file from another run: every key of ``expect`` (configuration, seed...) must
+    match the labels stored with it.
+    """
+    z = io.load_npz(path)
+    try:
+        meta = json.loads(str(z["meta"]))
+        W, b = (z["W_lsq"], z["b_lsq"]) if reference else (z["W"], z["b"])
+    except (KeyError, ValueError) as e:
+        raise ValueError(f"array file {path} is not an exported inverse map: {e}") from e
+    for k, v in expect.items():
+        if meta.get(k) != v:
+            raise ValueError(f"exported map {path} belongs to {k}={meta.get(k)!r}, "
+                             f"expected {v!r}")
+    return W, b

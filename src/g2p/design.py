@@ -23,7 +23,8 @@ from pathlib import Path
 
 import polars as pl
 
-from g2p import config as cfg_mod
+from g2p import settings
+from g2p.config import Configuration
 
 #: Audit thresholds of the body (issue 2), unchanged for the new box.
 MIN_STATIC_COVERAGE = 0.5
@@ -36,19 +37,19 @@ def screen_candidate(paths: tuple[str, ...], seed: int) -> dict:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     import torch
 
-    from g2p import audit, body
+    from g2p import audit
+    from g2p.body import load_case
     from g2p.learn import run_curriculum
 
     torch.set_num_threads(1)
-    cfg = cfg_mod.load(*paths)
+    s = settings.load(*paths)
     out: dict = {"candidate": Path(paths[-1]).stem, "seed": seed, "audit": {}}
-    for case in cfg["cases"]:
-        b = body.load_case(cfg, case)
-        row, _, _ = audit.audit_case(b, cfg["audit"], cfg["babble"], cfg["task"]["cyclical"],
-                                     cfg["body"]["torso"]["half_size"][2], cfg["audit"]["seed"])
+    for case in s.cases:
+        row, _, _ = audit.audit_case(load_case(s, case), s.audit, s.babble, s.task.cyclical,
+                                     s.body.torso.half_size[2], s.audit.seed)
         out["audit"][case] = {k: round(v, 3) for k, v in row.as_dict().items() if k != "case"}
-    conf = cfg_mod.Configuration(feedback=True, tactile=True, ann="multi")
-    r = run_curriculum(cfg, "E2H", "cyclical", conf, seed)
+    conf = Configuration(feedback=True, tactile=True, ann="multi")
+    r = run_curriculum(s, "E2H", "cyclical", conf, seed)
     out["g2p_deg"] = {a.case: round(a.rmse_rad * DEG, 2) for a in r.backward}
     out["lsq_deg"] = {a.case: round(a.rmse_rad * DEG, 2) for a in r.reference}
     out["eligible"] = audit_passes(out["audit"])

@@ -8,8 +8,6 @@ half-written figure.
 
 from __future__ import annotations
 
-import os
-import secrets
 import warnings
 from pathlib import Path
 
@@ -20,6 +18,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
+from g2p.io import atomic_write
+from g2p.settings import Cyclical
 from g2p.stats import (
     COMPARISONS,
     RAD_TO_DEG,
@@ -62,23 +62,19 @@ def _new_figure(width: float, height: float) -> Figure:
 
 
 def save_figure(fig: Figure, path_stem: str | Path) -> list[Path]:
-    """Write ``path_stem``.png and .svg atomically (temp file in the same dir, then rename)."""
+    """Write ``path_stem``.png and .svg atomically (``io.atomic_write``)."""
     stem = Path(path_stem)
-    stem.parent.mkdir(parents=True, exist_ok=True)
     written = []
     for fmt in FORMATS:
         target = stem.with_name(f"{stem.name}.{fmt}")
-        # A unique name (not mkstemp, whose 0600 mode would survive the rename).
-        tmp = target.with_name(f".{target.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
-        try:
+
+        def write(tmp: str, fmt: str = fmt) -> None:
             # Fixed SVG ids and no dates keep reruns byte-identical.
             with mpl.rc_context({"svg.hashsalt": "g2p"}):
                 metadata = {"Date": None} if fmt == "svg" else None
                 fig.savefig(tmp, format=fmt, dpi=150, metadata=metadata)
-            os.replace(tmp, target)
-        except BaseException:
-            tmp.unlink(missing_ok=True)
-            raise
+
+        atomic_write(target, write)
         written.append(target)
     return written
 
@@ -217,7 +213,7 @@ def all_figures(
     return written
 
 
-def audit_figure(postures: pl.DataFrame, task_box: dict, path: Path) -> Figure:
+def audit_figure(postures: pl.DataFrame, task_box: Cyclical, path: Path) -> Figure:
     """Settled postures (held activations) and babbling postures per case, over the task box.
 
     One column per case, one (thigh, shin) scatter with all four legs pooled, the cyclical task's
@@ -226,7 +222,7 @@ def audit_figure(postures: pl.DataFrame, task_box: dict, path: Path) -> Figure:
     cases = list(dict.fromkeys(postures["case"].to_list()))
     fig = _new_figure(3.2 * len(cases), 3.4)
     axes = fig.subplots(1, len(cases), sharex=True, sharey=True, squeeze=False)[0]
-    (t0, t1), (s0, s1) = task_box["thigh_range"], task_box["shin_range"]
+    (t0, t1), (s0, s1) = task_box.thigh_range, task_box.shin_range
     for ax, case in zip(axes, cases, strict=True):
         sub = postures.filter(pl.col("case") == case)
         for source, colour, size in (("babble", "0.7", 2), ("hold", "C3", 6)):

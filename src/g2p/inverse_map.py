@@ -18,14 +18,14 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from g2p.config import ANNS
+from g2p.config import check_ann
+from g2p.io import atomic_write
 from g2p.layout import (
     INPUT_COLS,
     N_KINEMATIC_INPUTS,
@@ -57,10 +57,7 @@ class NetSpec:
     hidden_multi: int
 
     def __post_init__(self) -> None:
-        if self.ann not in ANNS:
-            raise ValueError(f"unknown ann {self.ann!r}; allowed: {', '.join(ANNS)}")
-        if self.ann == "hybrid" and not self.tactile:
-            raise ValueError("ann 'hybrid' needs tactile input (tactile=True)")
+        check_ann(self.ann, self.tactile)
         for name in ("hidden_single", "hidden_multi"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -534,7 +531,7 @@ def least_squares_affine(rows: torch.Tensor, spec: NetSpec) -> tuple[np.ndarray,
 
 
 def save_checkpoint(model: InverseMap, path: str | os.PathLike, metadata: dict) -> None:
-    """Write weights, scale, NetSpec, Adam state and metadata atomically (temp + os.replace).
+    """Write weights, scale, NetSpec, Adam state and metadata atomically (``io.atomic_write``).
 
     ``metadata`` must be JSON-serialisable; it is stored as a JSON string so that what is
     loaded back compares exactly like JSON values (tuples become lists, and so on).
@@ -553,18 +550,11 @@ def save_checkpoint(model: InverseMap, path: str | os.PathLike, metadata: dict) 
         "adam": None if model.adam is None else asdict(model.adam),
         "metadata": meta_json,
     }
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
+    def write(tmp: str) -> None:
+        with open(tmp, "wb") as fh:
             torch.save(payload, fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+
+    atomic_write(path, write)
 
 
 def load_checkpoint(

@@ -14,6 +14,7 @@ import os
 import subprocess
 import tempfile
 import zipfile
+from collections.abc import Callable
 from importlib import metadata
 from pathlib import Path
 
@@ -67,19 +68,33 @@ def remove_stale_tmp(path: str | Path) -> None:
         stale.unlink(missing_ok=True)
 
 
-def _atomic(path: Path, write) -> None:
+def atomic_write(path: str | Path, write: Callable[[str], None]) -> Path:
+    """The one way the pipeline writes a file: ``write(tmp)``, then rename onto ``path``.
+
+    The temporary file sits beside ``path`` (same file system, so the rename is atomic) and
+    gets the mode the umask gives a new file (``mkstemp`` makes 0600, which would make
+    shared results unreadable to a lab's group); stale temporary files a killed writer left
+    are removed first, and an exception removes this one. Returns ``path``.
+    """
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     remove_stale_tmp(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     os.close(fd)
     try:
         write(tmp)
-        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; datasets are for sharing
+        os.chmod(tmp, 0o666 & ~_UMASK)
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+    return path
+
+
+def write_text(path: str | Path, text: str) -> Path:
+    """Atomic text file (UTF-8)."""
+    return atomic_write(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
 
 
 def write_parquet(df: pl.DataFrame, path: str | Path, meta: dict) -> None:
@@ -87,7 +102,7 @@ def write_parquet(df: pl.DataFrame, path: str | Path, meta: dict) -> None:
     table = df.to_arrow()
     table = table.replace_schema_metadata({**(table.schema.metadata or {}),
                                            META_KEY: json.dumps(meta, default=str).encode()})
-    _atomic(Path(path), lambda tmp: pq.write_table(table, tmp, compression="zstd"))
+    atomic_write(path, lambda tmp: pq.write_table(table, tmp, compression="zstd"))
 
 
 def read_parquet(path: str | Path) -> pl.DataFrame:
@@ -120,7 +135,7 @@ def save_npz(path: str | Path, **arrays: np.ndarray) -> None:
     def write(tmp: str) -> None:
         with open(tmp, "wb") as f:
             np.savez(f, **arrays)
-    _atomic(Path(path), write)
+    atomic_write(path, write)
 
 
 def load_npz(path: str | Path) -> dict[str, np.ndarray]:
@@ -130,14 +145,3 @@ def load_npz(path: str | Path) -> dict[str, np.ndarray]:
             return {k: z[k] for k in z.files}
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
         raise ValueError(f"array file {path} is unreadable (truncated or corrupted?): {e}") from e
-
-
-def trial_frame(trial, **labels) -> pl.DataFrame:
-    """A trial's per-step record as a table (float32 signals), with constant label columns."""
-    cols = {k: v.astype(np.float32) for k, v in trial.columns().items()}
-    cols["time"] = trial.time.astype(np.float64)
-    df = pl.DataFrame(cols)
-    if labels:
-        df = df.with_columns([pl.lit(v).alias(k) for k, v in labels.items()]).select(
-            [*labels, *cols])
-    return df

@@ -1,27 +1,28 @@
 """The pipeline's stages as plain functions over files: what each Snakemake job does.
 
-Each function reads its declared inputs, calls the science modules and writes its outputs
-atomically with provenance. Scripts under ``workflow/scripts`` only unpack Snakemake's object
-and call one of these, so every stage can also be run and tested without Snakemake.
+Each function gets the config sections its rule declares (raw, as Snakemake passes them),
+parses them once into typed settings (``g2p.settings``), reads its declared inputs, calls the
+science modules and writes its outputs atomically with provenance. Nothing here simulates or
+learns by itself: the learning job runs ``learn.run_curriculum``, the same loop the library,
+the tests and the benchmark run. Scripts under ``workflow/scripts`` only unpack Snakemake's
+object and call one of these, so every stage can also be run and tested without Snakemake.
+Heavy modules (MuJoCo, torch) are imported inside the jobs that need them.
 """
 
 from __future__ import annotations
 
 import contextlib
-import json
 import logging
 import os
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 
-import numpy as np
 import polars as pl
 
-from g2p import io
+from g2p import io, settings
 from g2p.config import Configuration, config_hash
-from g2p.layout import ACT_COLS, DDQ_COLS, DQ_COLS, Q_COLS, TOUCH_COLS
-from g2p.sim import Trial
+from g2p.layout import Q_COLS
 
 log = logging.getLogger("g2p")
 
@@ -49,160 +50,99 @@ def job_log(path: str | Path | None) -> Iterator[None]:
             root.removeHandler(handler)
 
 
-def _meta(cfg: dict, seed: int | None, **extra) -> dict:
-    return io.provenance(config_hash(cfg), seed, **extra)
+def _meta(cfg: Mapping, seed: int | None, **extra) -> dict:
+    return io.provenance(config_hash(dict(cfg)), seed, **extra)
 
-
-def trial_from_frame(df: pl.DataFrame) -> Trial:
-    """Rebuild a Trial from its dataset (as written by ``io.trial_frame``)."""
-
-    def arr(cols):
-        return df.select(cols).to_numpy().astype(np.float64)
-
-    return Trial(time=df["time"].to_numpy(), q=arr(Q_COLS), dq=arr(DQ_COLS), ddq=arr(DDQ_COLS),
-                 touch=arr(TOUCH_COLS), act=arr(ACT_COLS), torso_z=np.zeros(len(df)))
-
-
-def read_trial(path: str | Path) -> Trial:
-    return trial_from_frame(io.read_parquet(path))
-
-
-# --- babbling ---------------------------------------------------------------------------------
-
-def babble_job(cfg: dict, case: str, seed: int, out: str | Path) -> None:
-    from g2p.learn import babble
-
-    t0 = time.perf_counter()
-    trial = babble(cfg, case, seed)
-    io.write_parquet(io.trial_frame(trial), out, _meta(cfg, seed, stage="babble", case=case))
-    log.info("babbling %s seed %d: %d steps in %.2f s", case, seed, len(trial),
-             time.perf_counter() - t0)
-
-
-def scaling_babble_job(cfg: dict, curriculum: str, seed: int, out: str | Path) -> None:
-    from g2p.learn import scaling_babble
-
-    trial = scaling_babble(cfg, curriculum, seed)
-    io.write_parquet(io.trial_frame(trial), out,
-                     _meta(cfg, seed, stage="scaling", curriculum=curriculum,
-                           case=cfg["learn"]["scaling_case"]))
-
-
-# --- learning ---------------------------------------------------------------------------------
 
 def _labels(curriculum: str, task: str, conf: Configuration, seed: int) -> dict:
     return {"curriculum": curriculum, "task": task, **conf.as_dict(), "seed": seed}
 
 
-def forward_frame(attempts, labels: dict) -> pl.DataFrame:
-    rows = [{**labels, "stage": a.stage, "case": a.case, "refinement": a.refinement,
-             "rmse_rad": a.rmse_rad, "rmse_rel": a.rmse_rel} for a in attempts]
-    return pl.DataFrame(rows, schema={
-        "curriculum": pl.String, "task": pl.String, "feedback": pl.Boolean,
-        "tactile": pl.Boolean, "ann": pl.String, "seed": pl.Int64, "stage": pl.Int64,
-        "case": pl.String, "refinement": pl.Int64, "rmse_rad": pl.Float64,
-        "rmse_rel": pl.Float64})
+# --- babbling ---------------------------------------------------------------------------------
+
+def babble_job(cfg: Mapping, case: str, seed: int, out: str | Path) -> None:
+    from g2p.body import load_case
+    from g2p.learn import babble
+    from g2p.trial import write_trial
+
+    s = settings.from_config(cfg)
+    t0 = time.perf_counter()
+    trial = babble(s, load_case(s, case), seed)
+    write_trial(trial, out, _meta(cfg, seed, stage="babble", case=case))
+    log.info("babbling %s seed %d: %d steps in %.2f s", case, seed, len(trial),
+             time.perf_counter() - t0)
 
 
-def backward_frame(attempts, reference, labels: dict) -> pl.DataFrame:
-    """G2P's backward errors per case, beside the least-squares reference's (``lsq_*``)."""
-    if [a.case for a in attempts] != [r.case for r in reference]:
-        raise ValueError("the reference's backward test must cover the same cases in order")
-    rows = [{**labels, "case": a.case, "rmse_rad": a.rmse_rad, "rmse_rel": a.rmse_rel,
-             "lsq_rmse_rad": r.rmse_rad, "lsq_rmse_rel": r.rmse_rel}
-            for a, r in zip(attempts, reference, strict=True)]
-    return pl.DataFrame(rows, schema={
-        "curriculum": pl.String, "task": pl.String, "feedback": pl.Boolean,
-        "tactile": pl.Boolean, "ann": pl.String, "seed": pl.Int64, "case": pl.String,
-        "rmse_rad": pl.Float64, "rmse_rel": pl.Float64, "lsq_rmse_rad": pl.Float64,
-        "lsq_rmse_rel": pl.Float64})
+def scaling_babble_job(cfg: Mapping, curriculum: str, seed: int, out: str | Path) -> None:
+    from g2p.learn import scaling_babble
+    from g2p.trial import write_trial
+
+    s = settings.from_config(cfg)
+    trial = scaling_babble(s, curriculum, seed)
+    write_trial(trial, out, _meta(cfg, seed, stage="scaling", curriculum=curriculum,
+                                  case=s.learn.scaling_case))
 
 
-def attempts_frame(attempts) -> pl.DataFrame:
-    """Per-step records of several attempts, with the desired angles beside the measured."""
-    frames = []
-    for a in attempts:
-        df = io.trial_frame(a.trial, stage=a.stage, case=a.case, refinement=a.refinement)
-        des = {f"qdes_{c[2:]}": a.target.q[:, i].astype(np.float32)
-               for i, c in enumerate(Q_COLS)}
-        frames.append(df.with_columns(**des))
-    return pl.concat(frames)
+# --- learning ---------------------------------------------------------------------------------
 
-
-def learn_job(cfg: dict, curriculum: str, task: str, configuration: str, seed: int,
+def learn_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed: int,
               scaling: str | Path, babblings: list[str | Path], out_forward: str | Path,
               out_model: str | Path, out_affine: str | Path, out_stages: str | Path) -> None:
-    """One run: every case of the curriculum in order; per-stage checkpoint and trials."""
+    """One run: ``learn.run_curriculum`` on the babblings read from the inputs; each stage's
+    checkpoint, trials and forward errors written as the stage ends."""
     import torch
 
     from g2p import inverse_map as im
     from g2p import learn
+    from g2p.controller import save_affine
+    from g2p.tables import attempts_frame, forward_frame
+    from g2p.trial import read_trial
 
     torch.set_num_threads(1)
+    s = settings.from_config(cfg)
     conf = Configuration.parse(configuration)
-    cases = list(cfg["curricula"][curriculum])
+    cases = [c.name for c in s.curriculum(curriculum)]
     if len(babblings) != len(cases):
         raise ValueError(f"expected {len(cases)} babbling files for {curriculum}, got "
                          f"{len(babblings)}")
     labels = _labels(curriculum, task, conf, seed)
     meta = _meta(cfg, seed, curriculum=curriculum, task=task, configuration=configuration)
     scale = learn.input_scale(read_trial(scaling))
-    model = learn.new_model(cfg, conf, scale, seed, curriculum, task)
-    data = learn.Dataset()
-    timing = learn.Timing()
-    forward = []
+    trials = {c: read_trial(p) for c, p in zip(cases, babblings, strict=True)}
     stages = Path(out_stages)
-    t0 = time.perf_counter()
-    for stage, (case, bpath) in enumerate(zip(cases, babblings, strict=True)):
-        attempts = learn.learn_case(cfg, model, data, conf, task, case, stage, seed,
-                                    read_trial(bpath), timing)
-        forward += attempts
+
+    def write_stage(stage: int, case: str, attempts: list, model: im.InverseMap) -> None:
         sdir = stages / f"stage{stage}-{case}"
         smeta = {**meta, "stage": stage, "case": case}
         im.save_checkpoint(model, sdir / "model.pt", {**labels, "stage": stage, "case": case})
         io.write_parquet(attempts_frame(attempts), sdir / "trials.parquet", smeta)
         io.write_parquet(forward_frame(attempts, labels), sdir / "forward.parquet", smeta)
-        log.info("stage %d %s: rmse %s", stage, case,
-                 [round(a.rmse_rad, 4) for a in attempts])
-    W, b = im.to_affine(model)
-    W_lsq, b_lsq = learn.reference_map(model, data)
-    io.remove_stale_tmp(out_model)  # save_checkpoint's temp file, if a killed run left one
-    im.save_checkpoint(model, out_model, {**labels, "stage": len(cases) - 1})
-    io.save_npz(out_affine, W=W, b=b, W_lsq=W_lsq, b_lsq=b_lsq,
-                meta=np.array(json.dumps({**meta, **labels})))
-    io.write_parquet(forward_frame(forward, labels), out_forward, meta)
+        log.info("stage %d %s: rmse %s", stage, case, [round(a.rmse_rad, 4) for a in attempts])
+
+    t0 = time.perf_counter()
+    r = learn.run_curriculum(s, curriculum, task, conf, seed, babblings=trials, scale=scale,
+                             on_stage=write_stage, backward_test=False)
+    im.save_checkpoint(r.model, out_model, {**labels, "stage": len(cases) - 1})
+    save_affine(out_affine, *im.to_affine(r.model), *r.reference_map, {**meta, **labels})
+    io.write_parquet(forward_frame(r.forward, labels), out_forward, meta)
     log.info("run done in %.2f s (sim %.2f s, train %.2f s)", time.perf_counter() - t0,
-             timing.sim_s, timing.train_s)
+             r.timing.sim_s, r.timing.train_s)
 
 
-def load_affine(path: str | Path, expect: dict,
-                reference: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """The exported final map (or, with ``reference``, the least-squares reference map).
-
-    Refuses a file from another run (configuration, seed...).
-    """
-    z = io.load_npz(path)
-    try:
-        meta = json.loads(str(z["meta"]))
-        W, b = (z["W_lsq"], z["b_lsq"]) if reference else (z["W"], z["b"])
-    except (KeyError, ValueError) as e:
-        raise ValueError(f"array file {path} is not an exported inverse map: {e}") from e
-    for k, v in expect.items():
-        if meta.get(k) != v:
-            raise ValueError(f"exported map {path} belongs to {k}={meta.get(k)!r}, "
-                             f"expected {v!r}")
-    return W, b
-
-
-def backward_job(cfg: dict, curriculum: str, task: str, configuration: str, seed: int,
+def backward_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed: int,
                  affine: str | Path, out_errors: str | Path, out_trials: str | Path) -> None:
+    """The frozen final map, and the least-squares reference, on every case's backward test."""
+    from g2p.body import load_case
+    from g2p.controller import load_affine
     from g2p.perform import backward
+    from g2p.tables import attempts_frame, backward_frame
 
+    s = settings.from_config(cfg)
     conf = Configuration.parse(configuration)
     labels = _labels(curriculum, task, conf, seed)
-    cases = list(cfg["curricula"][curriculum])
-    attempts = backward(cfg, *load_affine(affine, labels), conf, task, cases, seed)
-    reference = backward(cfg, *load_affine(affine, labels, reference=True), conf, task, cases,
+    bodies = [load_case(s, c.name) for c in s.curriculum(curriculum)]
+    attempts = backward(s, bodies, *load_affine(affine, labels), conf, task, seed)
+    reference = backward(s, bodies, *load_affine(affine, labels, reference=True), conf, task,
                          seed, diverged_as_nan=True)
     meta = _meta(cfg, seed, curriculum=curriculum, task=task, configuration=configuration)
     io.write_parquet(attempts_frame(attempts), out_trials, meta)
@@ -243,24 +183,20 @@ def summary_job(forward: str | Path, backward: str | Path, anova: str | Path, ou
 
     text = summary_markdown(io.read_parquet(forward), io.read_parquet(backward),
                             io.read_parquet(anova), meta, authors)
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, out)
+    io.write_text(out, text)
 
 
 # --- the body audit -----------------------------------------------------------------------------
 
-def audit_case_job(cfg: dict, case: str, out_row: str | Path, out_postures: str | Path) -> None:
-    from g2p import audit, body
+def audit_case_job(cfg: Mapping, case: str, out_row: str | Path, out_postures: str | Path) -> None:
+    from g2p import audit
+    from g2p.body import load_case
 
-    b = body.build(cfg["body"], cfg["cases"], case)
-    row, q_hold, q_babble = audit.audit_case(b, cfg["audit"], cfg["babble"],
-                                             cfg["task"]["cyclical"],
-                                             cfg["body"]["torso"]["half_size"][2],
-                                             cfg["audit"]["seed"])
-    meta = _meta(cfg, cfg["audit"]["seed"], stage="audit", case=case)
+    s = settings.from_config(cfg)
+    row, q_hold, q_babble = audit.audit_case(load_case(s, case), s.audit, s.babble,
+                                             s.task.cyclical, s.body.torso.half_size[2],
+                                             s.audit.seed)
+    meta = _meta(cfg, s.audit.seed, stage="audit", case=case)
     io.write_parquet(pl.DataFrame([row.as_dict()]), out_row, meta)
     post = pl.concat([
         pl.DataFrame(q_hold, schema=list(Q_COLS), orient="row").with_columns(
@@ -272,12 +208,13 @@ def audit_case_job(cfg: dict, case: str, out_row: str | Path, out_postures: str 
     log.info("audit %s: %s", case, row.as_dict())
 
 
-def audit_job(cfg: dict, rows: list[str | Path], postures: list[str | Path],
+def audit_job(cfg: Mapping, rows: list[str | Path], postures: list[str | Path],
               out_table: str | Path, out_figure: str | Path) -> None:
     from g2p.figures import audit_figure
 
+    s = settings.from_config(cfg)
     table = pl.concat([io.read_parquet(p) for p in rows])
-    io.write_parquet(table, out_table, _meta(cfg, cfg["audit"]["seed"], stage="audit"))
-    audit_figure(pl.concat([io.read_parquet(p) for p in postures]), cfg["task"]["cyclical"],
+    io.write_parquet(table, out_table, _meta(cfg, s.audit.seed, stage="audit"))
+    audit_figure(pl.concat([io.read_parquet(p) for p in postures]), s.task.cyclical,
                  Path(out_figure))
     log.info("audit table:\n%s", table)

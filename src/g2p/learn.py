@@ -15,17 +15,19 @@ for the backward test; the net's initial weights on (seed, curriculum, task, con
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
 import torch
 
-from g2p import body as body_mod
 from g2p import inverse_map as im
 from g2p.babble import babble_activations, n_steps
+from g2p.body import Body, load_case
 from g2p.config import Configuration, rng
 from g2p.layout import N_MUSCLES
 from g2p.perform import Attempt, DivergedError, attempt, backward, score, task_trajectory
+from g2p.settings import Ann, Settings
 from g2p.sim import SimulationError, Trial, run_open_loop
 
 
@@ -74,60 +76,60 @@ def samples(trial: Trial) -> tuple[np.ndarray, np.ndarray]:
     return X, trial.act.astype(np.float32)
 
 
-def babble(cfg: dict, case: str, seed: int, *stream: str) -> Trial:
-    """60 s (config) of motor babbling in ``case`` from the stream (seed, 'babble', case)."""
-    b = body_mod.load_case(cfg, case)
-    bc = cfg["babble"]
-    acts = babble_activations(n_steps(bc["duration_s"], b.dt), N_MUSCLES, b.dt,
-                              bc["switch_rate_hz"], rng(seed, "babble", case, *stream),
-                              bc["low"], bc["high"])
+def babble(settings: Settings, body: Body, seed: int, *stream: str) -> Trial:
+    """60 s (config) of motor babbling on ``body`` from the stream (seed, 'babble', case)."""
+    bc = settings.babble
+    acts = babble_activations(n_steps(bc.duration_s, body.dt), N_MUSCLES, body.dt,
+                              bc.switch_rate_hz, rng(seed, "babble", body.case, *stream),
+                              bc.low, bc.high)
     try:
-        return run_open_loop(b, acts, what=f"babbling ({case}, seed {seed})")
+        return run_open_loop(body, acts, what=f"babbling ({body.case}, seed {seed})")
     except SimulationError as e:
         raise DivergedError(str(e)) from e
 
 
-def scaling_babble(cfg: dict, curriculum: str, seed: int) -> Trial:
+def scaling_babble(settings: Settings, curriculum: str, seed: int) -> Trial:
     """The babbling that measures input spreads, once per curriculum and seed."""
-    return babble(cfg, cfg["learn"]["scaling_case"], seed, "scaling", curriculum)
+    body = load_case(settings, settings.learn.scaling_case)
+    return babble(settings, body, seed, "scaling", curriculum)
 
 
 def input_scale(trial: Trial) -> np.ndarray:
     return im.input_scale(samples(trial)[0])
 
 
-def net_spec(cfg: dict, conf: Configuration) -> im.NetSpec:
-    a = cfg["ann"]
-    return im.NetSpec(ann=conf.ann, tactile=conf.tactile, hidden_single=a["hidden_single"],
-                      hidden_multi=a["hidden_multi"])
+def net_spec(ann: Ann, conf: Configuration) -> im.NetSpec:
+    return im.NetSpec(ann=conf.ann, tactile=conf.tactile, hidden_single=ann.hidden_single,
+                      hidden_multi=ann.hidden_multi)
 
 
-def train_params(cfg: dict) -> im.TrainParams:
-    a = cfg["ann"]
-    return im.TrainParams(lr=a["lr"], val_fraction=a["val_fraction"], patience=a["patience"],
-                          batch_size=a["batch_size"])
+def train_params(ann: Ann) -> im.TrainParams:
+    return im.TrainParams(lr=ann.lr, val_fraction=ann.val_fraction, patience=ann.patience,
+                          batch_size=ann.batch_size)
 
 
 def net_seed(seed: int, curriculum: str, task: str, conf: Configuration) -> int:
     return int(rng(seed, "net", curriculum, task, conf.name).integers(2**31))
 
 
-def learn_case(cfg: dict, model: im.InverseMap, data: Dataset, conf: Configuration, task: str,
-               case: str, stage: int, seed: int, babbling: Trial, timing: Timing) -> list[Attempt]:
+def learn_case(settings: Settings, body: Body, model: im.InverseMap, data: Dataset,
+               conf: Configuration, task: str, stage: int, seed: int, babbling: Trial,
+               timing: Timing) -> list[Attempt]:
     """One case of the curriculum: refinement 0 (if stage > 0), babble + train, refinements."""
-    b = body_mod.load_case(cfg, case)
-    target = task_trajectory(cfg, task, case, seed, backward=False, dt=b.dt)
-    params = train_params(cfg)
-    lc = cfg["learn"]
+    case = body.case
+    target = task_trajectory(settings.task[task], case, seed, backward=False, dt=body.dt)
+    ann, n_refine = settings.ann, settings.learn.refinements
+    params = train_params(ann)
     attempts: list[Attempt] = []
 
     def run(refinement: int) -> Attempt:
         t0 = time.perf_counter()
         W, bias = im.to_affine(model)
-        trial = attempt(cfg, W, bias, conf, case, target,
+        trial = attempt(body, W, bias, conf, settings.feedback, target,
                         f"{task} attempt, case {case!r} refinement {refinement}")
         timing.sim_s += time.perf_counter() - t0
-        a = Attempt(stage, case, refinement, *score(cfg, target, trial), trial, target)
+        a = Attempt(stage, case, refinement, *score(settings.learn.error_window, target, trial),
+                    trial, target)
         attempts.append(a)
         return a
 
@@ -140,23 +142,26 @@ def learn_case(cfg: dict, model: im.InverseMap, data: Dataset, conf: Configurati
     if stage > 0:
         run(0)
     data.add(babbling)
-    train(cfg["ann"]["epochs_babble"], 0)
-    for r in range(1, lc["refinements"] + 2):
+    train(ann.epochs_babble, 0)
+    for r in range(1, n_refine + 2):
         a = run(r)
-        if r <= lc["refinements"]:
+        if r <= n_refine:
             data.add(a.trial)
-            train(cfg["ann"]["epochs_refine"], r)
+            train(ann.epochs_refine, r)
     return attempts
 
 
 @dataclass
 class CurriculumResult:
-    """``reference``: the backward test of the least-squares reference map (``reference_map``)."""
+    """One run. ``reference_map``: the least-squares reference (``reference_map``) at the end;
+    ``backward`` / ``reference``: the backward tests of the final map and of the reference
+    (empty when the run was asked not to test)."""
 
     forward: list[Attempt]
-    backward: list[Attempt]
     model: im.InverseMap
     timing: Timing
+    reference_map: tuple[np.ndarray, np.ndarray]
+    backward: list[Attempt]
     reference: list[Attempt]
 
 
@@ -168,34 +173,50 @@ def reference_map(model: im.InverseMap, data: Dataset) -> tuple[np.ndarray, np.n
     return im.least_squares_affine(data.rows, model.spec)
 
 
-def new_model(cfg: dict, conf: Configuration, scale: np.ndarray, seed: int, curriculum: str,
-              task: str) -> im.InverseMap:
-    return im.InverseMap(net_spec(cfg, conf), scale, net_seed(seed, curriculum, task, conf))
+def new_model(settings: Settings, conf: Configuration, scale: np.ndarray, seed: int,
+              curriculum: str, task: str) -> im.InverseMap:
+    return im.InverseMap(net_spec(settings.ann, conf), scale,
+                         net_seed(seed, curriculum, task, conf))
 
 
-def run_curriculum(cfg: dict, curriculum: str, task: str, conf: Configuration, seed: int,
-                   babblings: dict[str, Trial] | None = None,
-                   scale: np.ndarray | None = None) -> CurriculumResult:
-    """The whole curriculum in one process (library use, tests and the benchmark)."""
+#: Called after each stage of a curriculum with (stage, case, its attempts, the model).
+StageCallback = Callable[[int, str, list[Attempt], im.InverseMap], None]
+
+
+def run_curriculum(settings: Settings, curriculum: str, task: str, conf: Configuration,
+                   seed: int, babblings: Mapping[str, Trial] | None = None,
+                   scale: np.ndarray | None = None, on_stage: StageCallback | None = None,
+                   backward_test: bool = True) -> CurriculumResult:
+    """One run: every case of the curriculum in order, then (optionally) the backward test.
+
+    The pipeline passes the babblings and the input scale it read from its inputs, writes
+    each stage from ``on_stage`` and leaves the backward test to its own job; library use,
+    the tests and the benchmark let it babble and test in process.
+    """
     timing = Timing()
-    cases = list(cfg["curricula"][curriculum])
+    bodies = [load_case(settings, c.name) for c in settings.curriculum(curriculum)]
     t0 = time.perf_counter()
     if scale is None:
-        scale = input_scale(scaling_babble(cfg, curriculum, seed))
+        scale = input_scale(scaling_babble(settings, curriculum, seed))
     babblings = dict(babblings or {})
-    for c in cases:
-        if c not in babblings:
-            babblings[c] = babble(cfg, c, seed)
+    for b in bodies:
+        if b.case not in babblings:
+            babblings[b.case] = babble(settings, b, seed)
     timing.sim_s += time.perf_counter() - t0
-    model = new_model(cfg, conf, scale, seed, curriculum, task)
+    model = new_model(settings, conf, scale, seed, curriculum, task)
     data = Dataset()
     forward: list[Attempt] = []
-    for stage, case in enumerate(cases):
-        forward += learn_case(cfg, model, data, conf, task, case, stage, seed, babblings[case],
-                              timing)
-    t0 = time.perf_counter()
-    back = backward(cfg, *im.to_affine(model), conf, task, cases, seed)
-    ref = backward(cfg, *reference_map(model, data), conf, task, cases, seed,
-                   diverged_as_nan=True)
-    timing.sim_s += time.perf_counter() - t0
-    return CurriculumResult(forward, back, model, timing, ref)
+    for stage, body in enumerate(bodies):
+        attempts = learn_case(settings, body, model, data, conf, task, stage, seed,
+                              babblings[body.case], timing)
+        forward += attempts
+        if on_stage is not None:
+            on_stage(stage, body.case, attempts, model)
+    ref = reference_map(model, data)
+    back, ref_back = [], []
+    if backward_test:
+        t0 = time.perf_counter()
+        back = backward(settings, bodies, *im.to_affine(model), conf, task, seed)
+        ref_back = backward(settings, bodies, *ref, conf, task, seed, diverged_as_nan=True)
+        timing.sim_s += time.perf_counter() - t0
+    return CurriculumResult(forward, model, timing, ref, back, ref_back)

@@ -6,14 +6,16 @@ map (plain arrays), not the training framework.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from g2p import body as body_mod
+from g2p.body import Body
 from g2p.config import Configuration, rng
 from g2p.controller import AffineController
 from g2p.metrics import rmse, rmse_rel
+from g2p.settings import Feedback, Settings, Task
 from g2p.sim import SimulationError, Trial, run_closed_loop, run_open_loop
 from g2p.tasks import Desired, desired
 
@@ -39,25 +41,22 @@ class Attempt:
     target: Desired
 
 
-def task_trajectory(cfg: dict, task: str, case: str, seed: int, backward: bool,
-                    dt: float) -> Desired:
+def task_trajectory(task: Task, case: str, seed: int, backward: bool, dt: float) -> Desired:
     """The task in ``case``: p2p targets from (seed, case), or (seed, 'backward', case)."""
     stream = ("p2p", "backward", case) if backward else ("p2p", case)
-    return desired(task, cfg["task"], dt, rng(seed, *stream))
+    return desired(task, dt, rng(seed, *stream))
 
 
-def attempt(cfg: dict, W: np.ndarray, b: np.ndarray, conf: Configuration, case: str,
+def attempt(body: Body, W: np.ndarray, b: np.ndarray, conf: Configuration, feedback: Feedback,
             target: Desired, label: str) -> Trial:
-    """Run the task once with the affine map ``act = W x + b``.
+    """Run the task once on ``body`` with the affine map ``act = W x + b``.
 
     Without feedback and touch the map sees only the desired kinematics, so the activations
     are known before the trial: it runs open loop, in MuJoCo's C loop (same physics, same
     record: MuJoCo clamps the controls to [0, 1] either way).
     """
-    body = body_mod.load_case(cfg, case)
-    fb = cfg["feedback"]
     ctl = AffineController(W, b, target.q, target.dq, target.ddq, body.dt, conf.feedback,
-                           (fb["kp"], fb["ki"], fb["kd"]), conf.tactile)
+                           feedback.gains, conf.tactile)
     try:
         if not (conf.feedback or conf.tactile):
             return run_open_loop(body, np.clip(ctl.feedforward, 0.0, 1.0), what=label)
@@ -66,15 +65,15 @@ def attempt(cfg: dict, W: np.ndarray, b: np.ndarray, conf: Configuration, case: 
         raise DivergedError(str(e)) from e
 
 
-def score(cfg: dict, target: Desired, trial: Trial) -> tuple[float, float]:
-    """(RMSE in rad, RMSE over the desired swing) over the config's error window."""
-    w = cfg["learn"]["error_window"]
-    return rmse(target.q, trial.q, w), rmse_rel(target.q, trial.q, w)
+def score(error_window: float, target: Desired, trial: Trial) -> tuple[float, float]:
+    """(RMSE in rad, RMSE over the desired swing) over the last ``error_window`` of the trial."""
+    return rmse(target.q, trial.q, error_window), rmse_rel(target.q, trial.q, error_window)
 
 
-def backward(cfg: dict, W: np.ndarray, b: np.ndarray, conf: Configuration, task: str,
-             cases: list[str], seed: int, diverged_as_nan: bool = False) -> list[Attempt]:
-    """The frozen final map attempts every case's task once; nothing is learned.
+def backward(settings: Settings, bodies: Sequence[Body], W: np.ndarray, b: np.ndarray,
+             conf: Configuration, task: str, seed: int,
+             diverged_as_nan: bool = False) -> list[Attempt]:
+    """The frozen map attempts the task once on each of ``bodies``; nothing is learned.
 
     The targets depend only on (seed, case), so any other map (the least-squares reference)
     run through this function meets exactly the same backward test. With
@@ -82,15 +81,17 @@ def backward(cfg: dict, W: np.ndarray, b: np.ndarray, conf: Configuration, task:
     stopping the test: a reference map is a diagnostic, not a result that must run.
     """
     out = []
-    for case in cases:
-        body = body_mod.load_case(cfg, case)
-        target = task_trajectory(cfg, task, case, seed, backward=True, dt=body.dt)
+    for body in bodies:
+        target = task_trajectory(settings.task[task], body.case, seed, backward=True,
+                                 dt=body.dt)
         try:
-            trial = attempt(cfg, W, b, conf, case, target, f"backward test, case {case!r}")
+            trial = attempt(body, W, b, conf, settings.feedback, target,
+                            f"backward test, case {body.case!r}")
         except DivergedError:
             if not diverged_as_nan:
                 raise
-            out.append(Attempt(-1, case, -1, float("nan"), float("nan"), None, target))
+            out.append(Attempt(-1, body.case, -1, float("nan"), float("nan"), None, target))
             continue
-        out.append(Attempt(-1, case, -1, *score(cfg, target, trial), trial, target))
+        out.append(Attempt(-1, body.case, -1, *score(settings.learn.error_window, target, trial),
+                           trial, target))
     return out

@@ -10,14 +10,17 @@ one (kinematics -> activations) sample for the inverse map.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import mujoco
 import numpy as np
 from mujoco import rollout
 
 from g2p.body import Body
-from g2p.layout import N_JOINTS, N_LEGS, N_MUSCLES, TRIAL_COLS
+from g2p.layout import N_LEGS, N_MUSCLES
+from g2p.trial import Trial
+
+__all__ = ["SimulationError", "Trial", "hold_postures", "initial_state", "run_closed_loop",
+           "run_open_loop"]
 
 _STATE = int(mujoco.mjtState.mjSTATE_TIME | mujoco.mjtState.mjSTATE_QPOS
              | mujoco.mjtState.mjSTATE_QVEL | mujoco.mjtState.mjSTATE_ACT)
@@ -28,30 +31,6 @@ _STATE_CTRL = _STATE | int(mujoco.mjtState.mjSTATE_CTRL)  # ctrl is stored last
 
 class SimulationError(RuntimeError):
     """The simulation diverged (NaN, or a MuJoCo warning such as bad accelerations)."""
-
-
-@dataclass
-class Trial:
-    """One trial's per-step record, arrays in the orders of ``g2p.layout``."""
-
-    time: np.ndarray  # (T,)
-    q: np.ndarray  # (T, 8)
-    dq: np.ndarray
-    ddq: np.ndarray
-    touch: np.ndarray  # (T, 4)
-    act: np.ndarray  # (T, 12)
-    torso_z: np.ndarray  # (T,) height of the torso centre (0 where the root is fixed)
-
-    def matrix(self) -> np.ndarray:
-        """(T, len(TRIAL_COLS)) float64, columns as ``layout.TRIAL_COLS``."""
-        return np.column_stack([self.time, self.q, self.dq, self.ddq, self.touch, self.act])
-
-    def columns(self) -> dict[str, np.ndarray]:
-        m = self.matrix()
-        return {c: m[:, i] for i, c in enumerate(TRIAL_COLS)}
-
-    def __len__(self) -> int:
-        return len(self.time)
 
 
 def initial_state(body: Body) -> np.ndarray:
@@ -77,15 +56,12 @@ def _check(body: Body, time: np.ndarray, values: np.ndarray, what: str) -> None:
 def _split(body: Body, s0: np.ndarray, states: np.ndarray, sens: np.ndarray,
            act: np.ndarray) -> Trial:
     """Trial arrays from rollout-style states *after* each step and sensors *at* each step."""
-    m = body.model
-    nq = m.nq
-    qs, vs = body.qpos_start, body.qvel_start
     allst = np.vstack([s0[None], states])  # state before step t is allst[t]
-    q = allst[:-1, 1 + qs:1 + qs + N_JOINTS]
-    dq_all = allst[:, 1 + nq + vs:1 + nq + vs + N_JOINTS]
+    q = body.leg_angles(allst[:-1])
+    dq_all = body.leg_velocities(allst)
     dq = dq_all[:-1]
     ddq = np.diff(dq_all, axis=0) / body.dt
-    torso_z = body.start_height + allst[:-1, 2] if qs else np.zeros(len(act))
+    torso_z = body.torso_height(allst[:-1])
     n = len(act)
     return Trial(time=np.arange(n) * body.dt, q=q.copy(), dq=dq.copy(), ddq=ddq,
                  touch=sens[:, :N_LEGS].copy(), act=np.asarray(act, float).copy(),
@@ -120,11 +96,9 @@ def hold_postures(body: Body, act: np.ndarray, n_steps: int, threads: int = 1) -
     states, _ = rollout.rollout(body.model, datas, np.tile(s0, (k, 1)), ctrl,
                                 control_spec=int(mujoco.mjtState.mjSTATE_CTRL))
     last = states[:, -1]
-    qs = body.qpos_start
     for i in range(k):
         _check(body, states[i, :, 0], states[i], f"posture hold {i}")
-    z = body.start_height + last[:, 2] if qs else np.zeros(k)
-    return last[:, 1 + qs:1 + qs + N_JOINTS], z
+    return body.leg_angles(last), body.torso_height(last)
 
 
 Controller = Callable[[int, np.ndarray, np.ndarray, np.ndarray], None]
@@ -141,9 +115,8 @@ def run_closed_loop(body: Body, controller: Controller, n_steps: int,
     """
     m = body.model
     d = mujoco.MjData(m)
-    qs = body.qpos_start
-    q = d.qpos[qs:qs + N_JOINTS]
-    touch = d.sensordata[:N_LEGS]  # after mj_step: sensed at the state before that step
+    q = d.qpos[body.qpos_legs]
+    touch = d.sensordata[body.touch]  # after mj_step: sensed at the state before that step
     ctrl = d.ctrl
     states = np.empty((n_steps, mujoco.mj_stateSize(m, _STATE_CTRL)))
     sens = np.empty((n_steps, N_LEGS))

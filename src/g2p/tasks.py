@@ -15,8 +15,9 @@ import numpy as np
 
 from g2p.babble import n_steps
 from g2p.layout import LEGS, N_JOINTS
+from g2p.settings import P2P, TASKS, Cyclical, Task
 
-TASKS: tuple[str, ...] = ("cyclical", "p2p")
+__all__ = ["DIAGONAL_PHASE", "TASKS", "Desired", "cyclical", "desired", "p2p"]
 #: Phase offset of each leg in cycles: the diagonal pairs RB+LF and RF+LB half a cycle apart.
 DIAGONAL_PHASE = {"rb": 0.0, "lf": 0.0, "rf": 0.5, "lb": 0.5}
 
@@ -39,28 +40,27 @@ def _derivatives(q: np.ndarray, dt: float) -> Desired:
     return Desired(q=q, dq=dq, ddq=ddq)
 
 
-def cyclical(cfg: dict, dt: float) -> Desired:
+def cyclical(task: Cyclical, dt: float) -> Desired:
     """Sinusoids at ``frequency_hz`` over each joint's range; shin lags thigh by ``phase_rad``."""
-    t = np.arange(n_steps(cfg["duration_s"], dt)) * dt
+    t = np.arange(n_steps(task.duration_s, dt)) * dt
     q = np.empty((len(t), N_JOINTS))
     for leg_i, leg in enumerate(LEGS):
-        w = 2 * np.pi * (cfg["frequency_hz"] * t - DIAGONAL_PHASE[leg])
-        joints = (("thigh_range", 0.0), ("shin_range", cfg["phase_rad"]))
-        for j, (key, lag) in enumerate(joints):
-            lo, hi = cfg[key]
+        w = 2 * np.pi * (task.frequency_hz * t - DIAGONAL_PHASE[leg])
+        joints = ((task.thigh_range, 0.0), (task.shin_range, task.phase_rad))
+        for j, ((lo, hi), lag) in enumerate(joints):
             q[:, 2 * leg_i + j] = (lo + hi) / 2 + (hi - lo) / 2 * np.sin(w - lag)
     return _derivatives(q, dt)
 
 
-def p2p(cfg: dict, dt: float, rng: np.random.Generator) -> Desired:
+def p2p(task: P2P, dt: float, rng: np.random.Generator) -> Desired:
     """``n_targets`` uniform targets per joint type, shared by all legs, moving-average smoothed."""
-    n = n_steps(cfg["duration_s"], dt)
-    k = cfg["n_targets"]
-    targets = np.column_stack([rng.uniform(*cfg["thigh_range"], size=k),
-                               rng.uniform(*cfg["shin_range"], size=k)])
+    n = n_steps(task.duration_s, dt)
+    k = task.n_targets
+    targets = np.column_stack([rng.uniform(*task.thigh_range, size=k),
+                               rng.uniform(*task.shin_range, size=k)])
     hold = np.minimum((np.arange(n) * k) // n, k - 1)
     leg = targets[hold]  # (n, 2)
-    w = max(1, int(round(cfg["smoothing_s"] / dt)))
+    w = max(1, int(round(task.smoothing_s / dt)))
     if w > 1:  # causal-free moving average, edges padded with the first/last target
         pad = np.pad(leg, ((w // 2, w - 1 - w // 2), (0, 0)), mode="edge")
         kernel = np.ones(w) / w
@@ -68,12 +68,12 @@ def p2p(cfg: dict, dt: float, rng: np.random.Generator) -> Desired:
     return _derivatives(np.tile(leg, (1, len(LEGS))), dt)
 
 
-def desired(task: str, task_cfg: dict, dt: float, rng: np.random.Generator | None) -> Desired:
+def desired(task: Task, dt: float, rng: np.random.Generator | None) -> Desired:
     """The desired trajectory of ``task``; ``rng`` draws the p2p targets (unused for cyclical)."""
-    if task == "cyclical":
-        return cyclical(task_cfg["cyclical"], dt)
-    if task == "p2p":
+    if isinstance(task, Cyclical):
+        return cyclical(task, dt)
+    if isinstance(task, P2P):
         if rng is None:
             raise ValueError("task 'p2p' draws its targets: pass a seeded rng")
-        return p2p(task_cfg["p2p"], dt, rng)
+        return p2p(task, dt, rng)
     raise ValueError(f"unknown task {task!r}; allowed: {list(TASKS)}")

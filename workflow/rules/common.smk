@@ -2,14 +2,17 @@
 
 import os
 
-from snakemake.utils import min_version, validate
+from snakemake.utils import min_version
 
 import g2p.config as g2pcfg
+from g2p.config import ANNS
+from g2p.settings import TASKS
 
 min_version("9.0")
 
 
-validate(config, schema=str(g2pcfg.SCHEMA_PATH))
+# The one validation: the JSON schema plus the cross-references, with messages naming the key,
+# the value and what is allowed (Snakemake's own validate() would print the whole schema).
 g2pcfg.validate(config)
 
 SEEDS = config["seeds"]
@@ -23,10 +26,10 @@ RUN = os.path.join(ROOT, "runs", "{curriculum}", "{task}", "{configuration}", "s
 
 wildcard_constraints:
     curriculum="[A-Za-z0-9_]+",
-    task="cyclical|p2p",
-    configuration="fb[01]-tac[01]-(single|multi|hybrid)",
+    task="|".join(TASKS),
+    configuration="fb[01]-tac[01]-(" + "|".join(ANNS) + ")",
     seed=r"\d+",
-    case="air|floor|light|heavy",
+    case="|".join(config["cases"]),
 
 
 def results(path):

@@ -9,7 +9,8 @@ $defs:
   triple: {type: array, items: {type: number}, minItems: 3, maxItems: 3}
   triple_pos: {type: array, items: {$ref: "#/$defs/pos"}, minItems: 3, maxItems: 3}
   range: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
-  case_name: {enum: [air, floor, light, heavy]}
+  # Case names are defined by the config's own `cases:` (g2p.config checks every reference).
+  case_name: {type: string, pattern: "^[A-Za-z0-9_]+$"}
   visual_part:
     type: object
     additionalProperties: false
@@ -23,7 +24,7 @@ $defs:
   per_case_deg:
     type: object
     additionalProperties: false
-    patternProperties: {"^(air|floor|light|heavy)$": {$ref: "#/$defs/pos"}}
+    patternProperties: {"^[A-Za-z0-9_]+$": {$ref: "#/$defs/pos"}}
   task_joint_ranges:
     thigh_range: {$ref: "#/$defs/range"}
     shin_range: {$ref: "#/$defs/range"}
@@ -143,7 +144,7 @@ properties:
     additionalProperties: false
     minProperties: 1
     patternProperties:
-      "^(air|floor|light|heavy)$":
+      "^[A-Za-z0-9_]+$":
         type: object
         additionalProperties: false
         required: [fixed, floor, load_density]
