@@ -4,7 +4,9 @@ Two stages, both on design seeds outside the reported ones, so the body cannot b
 the reported runs (``docs/design.md`` holds the protocol and every candidate's figures):
 
 - ``python -m g2p.design screen config/design/candidates/*.yaml``: per candidate (a config file
-  merged over ``config/config.yaml``), the body audit of every case and one curriculum of the
+  merged over ``config/config.yaml``, or over the ``--base`` files: the wide preset's pass runs
+  ``screen config/design/wide/*.yaml --base config/config.yaml config/wide.yaml``), the body
+  audit of every case and one curriculum of the
   best configuration (cyclical, E2H, one design seed) with the least-squares reference.
   Minutes for a dozen candidates: it only rules candidates out.
 - ``python -m g2p.design grid results/design/*``: the criterion's table from the design-grid
@@ -102,11 +104,14 @@ def main(argv: list[str] | None = None) -> None:
     s.add_argument("candidates", nargs="+", help="config files merged over config/config.yaml")
     s.add_argument("--seed", type=int, default=100)
     s.add_argument("--jobs", type=int, default=2)
+    s.add_argument("--base", nargs="+", default=["config/config.yaml"],
+                   help="config files each candidate is merged over, in order "
+                        "(the wide preset's pass: config/config.yaml config/wide.yaml)")
     g = sub.add_parser("grid", help="criterion table from design-grid results roots")
     g.add_argument("roots", nargs="+")
     args = ap.parse_args(argv)
     if args.cmd == "screen":
-        jobs = [(("config/config.yaml", c), args.seed) for c in args.candidates]
+        jobs = [((*args.base, c), args.seed) for c in args.candidates]
         with multiprocessing.get_context("spawn").Pool(args.jobs) as pool:
             for res in pool.starmap(screen_candidate, jobs):
                 print(json.dumps(res), flush=True)

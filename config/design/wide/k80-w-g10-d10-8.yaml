@@ -1,0 +1,14 @@
+# Wide-body screen candidate k80-w-g10-d10-8 (docs/design.md, pass 3): joint springs 80 N m/rad,
+# rest thigh -0.1 / shin -0.1 rad (the wide box's centre), muscle gear 10, joint damping thigh 10 / shin 8 N m s/rad.
+# Merged over config/config.yaml and config/wide.yaml.
+results_root: results/design/wide/k80-w-g10-d10-8
+body:
+  leg:
+    thigh_stiffness: 80.0
+    shin_stiffness: 80.0
+    thigh_springref: -0.1
+    shin_springref: -0.1
+    thigh_damping: 10.0
+    shin_damping: 8.0
+  muscle:
+    gear: 10.0
