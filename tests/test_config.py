@@ -305,9 +305,17 @@ def test_presets_validate_under_their_own_results_roots(config_path):
     assert len(set(roots.values())) == len(roots), f"presets share a results root: {roots}"
     wide = load(config_path, config_path.with_name("wide.yaml"))
     default = load(config_path)
-    # the wide preset changes the task box only (same body, same protocol)
-    assert wide["body"] == default["body"] and wide["learn"] == default["learn"]
-    assert wide["task"] != default["task"]
+    # the wide preset changes the task box and the leg's springs (design pass 3), nothing else
+    assert wide["learn"] == default["learn"] and wide["task"] != default["task"]
+    springs = {"thigh_stiffness", "shin_stiffness", "thigh_springref", "shin_springref"}
+    leg, wide_leg = default["body"]["leg"], wide["body"]["leg"]
+    changed = {k for k in leg if wide_leg[k] != leg[k]}
+    assert changed == springs, changed
+    assert {k: v for k, v in wide["body"].items() if k != "leg"} == \
+        {k: v for k, v in default["body"].items() if k != "leg"}
+    chosen = load(config_path, config_path.with_name("wide.yaml"),
+                  config_path.parent / "design" / "wide" / "k80-o-g10-d6-4.yaml")
+    assert chosen["body"] == wide["body"], "config/wide.yaml is not pass 3's chosen candidate"
 
 
 def test_design_files_validate(config_path):
