@@ -6,6 +6,7 @@ import copy
 import re
 
 import numpy as np
+import polars as pl
 import pytest
 
 from g2p import learn, perform
@@ -14,6 +15,7 @@ from g2p.body import build, load_case
 from g2p.config import Configuration
 from g2p.controller import load_affine
 from g2p.io import save_npz
+from g2p.tables import attempts_frame
 
 SHORT_REFINEMENTS = 1
 SHORT_TASK_S = 1.0
@@ -162,3 +164,19 @@ def test_open_loop_attempt_equals_the_closed_loop(short_cfg, case):
     for name in ("time", "q", "dq", "ddq", "touch", "act", "torso_z"):
         np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name), err_msg=name)
     assert fast.act.max() == 1.0 and fast.act.min() == 0.0
+
+
+def test_backward_records_hold_each_cases_qpos(best_run, short_cfg):
+    """One file holds air (8 coordinates) and floor (12): air's root columns are null."""
+    df = attempts_frame(best_run.backward)
+    qpos = [c for c in df.columns if c.startswith("qpos_")]
+    floor = load_case(short_cfg, "floor")
+    assert qpos == [f"qpos_{i}" for i in range(floor.model.nq)]
+    air_rows = df.filter(pl.col("case") == "air")
+    floor_rows = df.filter(pl.col("case") == "floor")
+    assert air_rows.select(qpos[8:]).null_count().sum_horizontal().item() == len(air_rows) * 4
+    assert air_rows.select(qpos[:8]).null_count().sum_horizontal().item() == 0
+    assert floor_rows.select(qpos).null_count().sum_horizontal().item() == 0
+    legs = floor.qpos_legs
+    np.testing.assert_array_equal(floor_rows.select(qpos[legs]).to_numpy(),
+                                  best_run.backward[1].trial.q.astype(np.float32))

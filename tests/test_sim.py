@@ -7,13 +7,16 @@ import re
 
 import mujoco
 import numpy as np
+import polars as pl
 import pytest
 
 from g2p import settings as settings_mod
 from g2p.babble import babble_activations, n_steps
 from g2p.body import build
-from g2p.layout import N_JOINTS, N_LEGS, N_MUSCLES, TRIAL_COLS
+from g2p.io import read_meta
+from g2p.layout import JOINTS, LEGS, N_JOINTS, N_LEGS, N_MUSCLES, TRIAL_COLS
 from g2p.sim import SimulationError, Trial, hold_postures, run_closed_loop, run_open_loop
+from g2p.trial import read_trial, write_trial
 
 
 def _babble(body, seconds: float, seed: int = 0, rate: float = 1.0) -> np.ndarray:
@@ -101,8 +104,10 @@ def test_open_loop_matches_manual_stepping(bodies):
     m = b.model
     d = mujoco.MjData(m)
     qs = b.qpos_start
+    assert trial.qpos.shape == (len(act), m.nq) and m.nq == N_JOINTS + 4  # root on the floor
     for t, row in enumerate(act):
         np.testing.assert_allclose(trial.q[t], d.qpos[qs:qs + N_JOINTS], atol=1e-12)
+        np.testing.assert_allclose(trial.qpos[t], d.qpos, atol=1e-12)
         np.testing.assert_allclose(trial.dq[t], d.qvel[qs:qs + N_JOINTS], atol=1e-12)
         d.ctrl[:] = row
         mujoco.mj_step(m, d)
@@ -126,7 +131,7 @@ def test_closed_loop_equals_open_loop(bodies, case):
 
     closed = run_closed_loop(b, controller, len(act))
     opened = run_open_loop(b, act)
-    for name in ("time", "q", "dq", "ddq", "touch", "act", "torso_z"):
+    for name in ("time", "q", "dq", "ddq", "touch", "act", "torso_z", "qpos"):
         np.testing.assert_allclose(getattr(closed, name), getattr(opened, name), atol=1e-9,
                                    rtol=0, err_msg=name)
 
@@ -222,3 +227,30 @@ def test_divergence_in_hold_postures(cfg):
     b = _diverging_body(cfg, gear=1e6, force=1e8)
     with pytest.raises(SimulationError, match="step"):
         hold_postures(b, np.ones((2, N_MUSCLES)), 100)
+
+
+@pytest.mark.parametrize("case", ["air", "floor"])
+def test_qpos_joints_name_every_index(bodies, case):
+    b = bodies[case]
+    names = b.qpos_joints
+    m = b.model
+    assert len(names) == m.nq
+    for j in range(m.njnt):  # every joint here has one coordinate: its own name at its index
+        assert names[m.jnt_qposadr[j]] == m.joint(j).name
+    legs = [f"{leg}_{j}" for leg in LEGS for j in JOINTS]
+    assert list(names[b.qpos_legs]) == legs
+    assert (case == "air") == (names == tuple(legs))
+
+
+def test_trial_file_carries_qpos_and_joint_names(floor_babble, bodies, tmp_path):
+    _, trial = floor_babble
+    write_trial(trial, tmp_path / "t.parquet", {"seed": 3}, "floor")
+    df = pl.read_parquet(tmp_path / "t.parquet")
+    nq = bodies["floor"].model.nq
+    assert [c for c in df.columns if c.startswith("qpos_")] == [f"qpos_{i}" for i in range(nq)]
+    assert all(df[f"qpos_{i}"].dtype == pl.Float32 for i in range(nq))
+    np.testing.assert_array_equal(df["qpos_5"].to_numpy(), trial.qpos[:, 5].astype(np.float32))
+    meta = read_meta(tmp_path / "t.parquet")
+    assert meta["qpos_joints"] == {"floor": list(bodies["floor"].qpos_joints)}
+    back = read_trial(tmp_path / "t.parquet")
+    np.testing.assert_array_equal(back.qpos, trial.qpos.astype(np.float32))

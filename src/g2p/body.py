@@ -82,6 +82,24 @@ class Body:
     def _state_z(self) -> int | None:
         return 1 + int(self.model.joint("rootz").qposadr[0]) if self.on_floor else None
 
+    @cached_property
+    def qpos_joints(self) -> tuple[str, ...]:
+        """The joint each index of ``MjData.qpos`` belongs to (``name[k]`` for a joint with
+        several coordinates, e.g. a free joint; here every joint is a hinge or a slide)."""
+        m = self.model
+        names = [""] * m.nq
+        for j in range(m.njnt):
+            start = int(m.jnt_qposadr[j])
+            end = int(m.jnt_qposadr[j + 1]) if j + 1 < m.njnt else m.nq
+            name = m.joint(j).name
+            for k in range(start, end):
+                names[k] = name if end - start == 1 else f"{name}[{k - start}]"
+        return tuple(names)
+
+    def qpos(self, states: np.ndarray) -> np.ndarray:
+        """(..., nq) the full generalized position of state rows (root and legs)."""
+        return states[..., 1 : 1 + self.model.nq]
+
     def leg_angles(self, states: np.ndarray) -> np.ndarray:
         """(..., 8) leg joint angles of state rows (..., state size)."""
         return states[..., self._state_q]

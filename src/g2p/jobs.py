@@ -68,7 +68,7 @@ def babble_job(cfg: Mapping, case: str, seed: int, out: str | Path) -> None:
     s = settings.from_config(cfg)
     t0 = time.perf_counter()
     trial = babble(s, load_case(s, case), seed)
-    write_trial(trial, out, _meta(cfg, seed, stage="babble", case=case))
+    write_trial(trial, out, _meta(cfg, seed, stage="babble", case=case), case)
     log.info("babbling %s seed %d: %d steps in %.2f s", case, seed, len(trial),
              time.perf_counter() - t0)
 
@@ -80,7 +80,7 @@ def scaling_babble_job(cfg: Mapping, curriculum: str, seed: int, out: str | Path
     s = settings.from_config(cfg)
     trial = scaling_babble(s, curriculum, seed)
     write_trial(trial, out, _meta(cfg, seed, stage="scaling", curriculum=curriculum,
-                                  case=s.learn.scaling_case))
+                                  case=s.learn.scaling_case), s.learn.scaling_case)
 
 
 # --- learning ---------------------------------------------------------------------------------
@@ -96,7 +96,7 @@ def learn_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed
     from g2p import learn
     from g2p.controller import save_affine
     from g2p.tables import attempts_frame, forward_frame
-    from g2p.trial import read_trial
+    from g2p.trial import qpos_meta, read_trial
 
     torch.set_num_threads(1)
     s = settings.from_config(cfg)
@@ -115,7 +115,8 @@ def learn_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed
         sdir = stages / f"stage{stage}-{case}"
         smeta = {**meta, "stage": stage, "case": case}
         im.save_checkpoint(model, sdir / "model.pt", {**labels, "stage": stage, "case": case})
-        io.write_parquet(attempts_frame(attempts), sdir / "trials.parquet", smeta)
+        io.write_parquet(attempts_frame(attempts), sdir / "trials.parquet",
+                         {**smeta, **qpos_meta((a.case, a.trial) for a in attempts)})
         io.write_parquet(forward_frame(attempts, labels), sdir / "forward.parquet", smeta)
         log.info("stage %d %s: rmse %s", stage, case, [round(a.rmse_rad, 4) for a in attempts])
 
@@ -136,6 +137,7 @@ def backward_job(cfg: Mapping, curriculum: str, task: str, configuration: str, s
     from g2p.controller import load_affine
     from g2p.perform import backward
     from g2p.tables import attempts_frame, backward_frame
+    from g2p.trial import qpos_meta
 
     s = settings.from_config(cfg)
     conf = Configuration.parse(configuration)
@@ -145,7 +147,8 @@ def backward_job(cfg: Mapping, curriculum: str, task: str, configuration: str, s
     reference = backward(s, bodies, *load_affine(affine, labels, reference=True), conf, task,
                          seed, diverged_as_nan=True)
     meta = _meta(cfg, seed, curriculum=curriculum, task=task, configuration=configuration)
-    io.write_parquet(attempts_frame(attempts), out_trials, meta)
+    io.write_parquet(attempts_frame(attempts), out_trials,
+                     {**meta, **qpos_meta((a.case, a.trial) for a in attempts)})
     io.write_parquet(backward_frame(attempts, reference, labels), out_errors, meta)
     log.info("backward: %s", {a.case: round(a.rmse_rad, 4) for a in attempts})
     log.info("least-squares reference: %s", {a.case: round(a.rmse_rad, 4) for a in reference})

@@ -1,7 +1,8 @@
 """The simulator: trials of the quadruped, open loop (an activation array) or closed loop.
 
 A trial starts from the model's initial state (a fresh ``MjData``). Per step it records the
-state before the step (joint angles and velocities), the touch of each foot sensed at that
+state before the step (joint angles and velocities, and the full generalized position
+``qpos``, root included, to replay the trial), the touch of each foot sensed at that
 state, the activations applied during the step, and the joint accelerations that step
 produced, ``(dq[t+1] - dq[t]) / dt`` (the integrator's own acceleration), so that every row is
 one (kinematics -> activations) sample for the inverse map.
@@ -58,6 +59,7 @@ def _split(body: Body, s0: np.ndarray, states: np.ndarray, sens: np.ndarray,
     """Trial arrays from rollout-style states *after* each step and sensors *at* each step."""
     allst = np.vstack([s0[None], states])  # state before step t is allst[t]
     q = body.leg_angles(allst[:-1])
+    qpos = body.qpos(allst[:-1])
     dq_all = body.leg_velocities(allst)
     dq = dq_all[:-1]
     ddq = np.diff(dq_all, axis=0) / body.dt
@@ -65,7 +67,8 @@ def _split(body: Body, s0: np.ndarray, states: np.ndarray, sens: np.ndarray,
     n = len(act)
     return Trial(time=np.arange(n) * body.dt, q=q.copy(), dq=dq.copy(), ddq=ddq,
                  touch=sens[:, :N_LEGS].copy(), act=np.asarray(act, float).copy(),
-                 torso_z=np.asarray(torso_z).copy())
+                 torso_z=np.asarray(torso_z).copy(), qpos=qpos.copy(),
+                 qpos_joints=body.qpos_joints)
 
 
 def run_open_loop(body: Body, act: np.ndarray, what: str = "open-loop trial") -> Trial:

@@ -15,7 +15,7 @@ import numpy as np
 import polars as pl
 
 from g2p.layout import Q_COLS
-from g2p.trial import trial_frame
+from g2p.trial import qpos_cols, trial_frame
 
 if TYPE_CHECKING:  # the schemas need no simulator
     from g2p.perform import Attempt
@@ -54,11 +54,18 @@ def backward_frame(attempts: Sequence[Attempt], reference: Sequence[Attempt],
 
 
 def attempts_frame(attempts: Sequence[Attempt]) -> pl.DataFrame:
-    """Per-step records of several attempts, with the desired angles beside the measured."""
+    """Per-step records of several attempts, with the desired angles beside the measured.
+
+    Cases with fewer generalized coordinates (``air``) get null ``qpos_*`` columns where
+    the others have them, so that one file holds every case (``g2p.trial``).
+    """
+    nq = max(a.trial.qpos.shape[1] for a in attempts)
     frames = []
     for a in attempts:
         df = trial_frame(a.trial, stage=a.stage, case=a.case, refinement=a.refinement)
         des = {f"qdes_{c[2:]}": a.target.q[:, i].astype(np.float32)
                for i, c in enumerate(Q_COLS)}
-        frames.append(df.with_columns(**des))
+        pad = {c: pl.lit(None, dtype=pl.Float32)
+               for c in qpos_cols(nq)[a.trial.qpos.shape[1]:]}
+        frames.append(df.with_columns(**pad, **des))
     return pl.concat(frames)
