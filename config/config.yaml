@@ -117,6 +117,9 @@ learn:
   refinements: 6                    # per case (the authors' final runs)
   scaling_case: floor               # input spread measured on a babbling in this case
   error_window: 0.5                 # RMSE over the last half of each trial
+  keep_every_attempt: false         # per-step records: false keeps each case's first attempt
+                                    # after babbling and its last (every attempt's errors stay
+                                    # in the tables); true keeps every attempt's (README: size)
 
 # Seeds of the derived random streams (babbling per case, scaling babbling, nets, p2p targets)
 seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13]

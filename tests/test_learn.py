@@ -180,3 +180,20 @@ def test_backward_records_hold_each_cases_qpos(best_run, short_cfg):
     legs = floor.qpos_legs
     np.testing.assert_array_equal(floor_rows.select(qpos[legs]).to_numpy(),
                                   best_run.backward[1].trial.q.astype(np.float32))
+
+
+def test_study_steps_count_what_a_run_simulates(best_run, cfg):
+    """bench's stated count for a one-run study equals the steps the run really simulated
+    (scaling babbling, babbling, every attempt, both backward tests), audit aside."""
+    from g2p.audit import audit_steps
+    from g2p.bench import study_steps
+
+    c = _short(cfg)
+    c["seeds"] = [3]
+    c["study"] = {"curricula": ["short"], "tasks": ["cyclical"],
+                  "configurations": [{"feedback": True, "tactile": True, "ann": "multi"}]}
+    s = settings_mod.from_config(c)
+    audit = audit_steps(s.audit, s.babble, s.body.timestep)
+    stated = {k: v - audit for k, v in study_steps(s).items()}
+    assert {k: v for k, v in stated.items() if v} == best_run.timing.steps
+    assert sum(best_run.timing.steps.values()) > 0

@@ -10,6 +10,7 @@ The whole file takes about 3 to 4 minutes.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import re
@@ -18,6 +19,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 
 import polars as pl
@@ -25,6 +27,7 @@ import pytest
 
 from g2p.config import configurations, load
 from g2p.io import read_meta
+from g2p.settings import load as settings_load
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = ROOT / ".venv" / "bin"
@@ -461,6 +464,21 @@ def test_kill_and_resume_matches_uninterrupted_run(tiny_ref, tmp_path):
     assert not leftovers, f"temporary files left in results/: {leftovers}"
     proc = smk(work, "-n", *TINY)
     assert "Nothing to be done" in proc.stdout + proc.stderr, _describe(proc)
+
+
+def test_study_steps_equal_the_steps_tiny_simulates(tiny_ref):
+    """``bench.study_steps`` (the floor's count) against the steps every job of the tiny
+    preset logged having simulated, per case."""
+    from g2p.bench import study_steps
+
+    s = settings_load(tiny_ref / "config" / "config.yaml", tiny_ref / "config" / "tiny.yaml")
+    simulated: Counter[str] = Counter()
+    logs = sorted((tiny_ref / TINY_ROOT / "logs").rglob("*.log"))
+    for log in logs:
+        for m in re.finditer(r"mujoco steps (\{.*\})", log.read_text()):
+            simulated.update(json.loads(m.group(1)))
+    assert simulated, f"no 'mujoco steps' line in {len(logs)} logs"
+    assert dict(simulated) == study_steps(s)
 
 
 # --- 6. a corrupted input fails the job, naming the file -----------------------------------------

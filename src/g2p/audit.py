@@ -56,6 +56,12 @@ def free_postures(q: np.ndarray, body: Body, margin: float) -> np.ndarray:
     return ((q > lo + margin) & (q < hi - margin)).all(axis=1)
 
 
+def audit_steps(settings: Audit, babbling: Babble, dt: float) -> int:
+    """MuJoCo steps ``audit_case`` simulates: each posture held, then one babbling."""
+    return (settings.n_postures * n_steps(settings.hold_s, dt)
+            + n_steps(babbling.duration_s, dt))
+
+
 def audit_case(body: Body, settings: Audit, babbling: Babble, task_box: Cyclical,
                torso_half_z: float, seed: int) -> tuple[AuditRow, np.ndarray, np.ndarray]:
     """Audit one case. Returns the row, the settled postures and the babbling postures."""

@@ -6,6 +6,14 @@ the bare ``mj_step`` time on the same controls (MuJoCo's C rollout, so the same 
 limits are solved), each the median of several repeats, in microseconds.
 ``python -m g2p.bench --learn --json``: one whole curriculum (best configuration, cyclical, E2H,
 the config's babbling length and refinements, backward tests) on one core, in seconds.
+
+Each also states its floor: the MuJoCo steps the work needs, priced per case at the bare
+``mj_step`` time measured in the same run. ``study_steps`` counts the study the config names
+(babbling per case and seed, the scaling babbling per curriculum and seed, every attempt of
+every run, the backward tests of G2P and of the least-squares reference, the audit) and
+``study_floor_s`` prices them over the 2 cores of the study (``--cores``); ``learn_steps`` and
+``learn_floor_s`` do the same for the one curriculum of ``--learn``, on its one core. A wall
+time is then read as a ratio to its floor: what is above 1 is Python, training and start-up.
 """
 
 from __future__ import annotations
@@ -13,6 +21,8 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from collections import Counter
+from collections.abc import Mapping
 
 import mujoco
 import numpy as np
@@ -20,12 +30,42 @@ from mujoco import rollout
 
 from g2p import config as cfg_mod
 from g2p import settings
+from g2p.audit import audit_steps
+from g2p.babble import n_steps
 from g2p.body import Body, load_case
 from g2p.controller import AffineController
 from g2p.layout import N_MUSCLES
 from g2p.settings import Settings
 from g2p.sim import initial_state, run_closed_loop
 from g2p.tasks import desired
+
+STUDY_CORES = 2  # what `snakemake --cores 2` (README, Makefile) gives the study
+
+
+def study_steps(s: Settings) -> dict[str, int]:
+    """MuJoCo steps of the study the config names, per case (what its jobs simulate)."""
+    dt = s.body.timestep
+    seeds = len(s.seeds)
+    babble = n_steps(s.babble.duration_s, dt)
+    steps: Counter[str] = Counter()
+    for case in sorted({c.name for cur in s.study.curricula for c in s.curriculum(cur)}):
+        steps[case] += seeds * babble  # shared by every run of the seed
+    steps[s.learn.scaling_case] += len(s.study.curricula) * seeds * babble
+    runs = len(s.study.configurations) * seeds  # per curriculum and task
+    for cur in s.study.curricula:
+        for task in s.study.tasks:
+            trial = n_steps(s.task[task].duration_s, dt)
+            for stage, case in enumerate(s.curriculum(cur)):
+                attempts = (stage > 0) + s.learn.refinements + 1  # refinement 0 from stage 1
+                steps[case.name] += runs * trial * (attempts + 2)  # + G2P's and lsq backward
+    for case in s.cases:  # the audit covers every case of the config
+        steps[case] += audit_steps(s.audit, s.babble, dt)
+    return dict(sorted(steps.items()))
+
+
+def floor_s(steps: Mapping[str, int], mj_step_us: Mapping[str, float], cores: int) -> float:
+    """Seconds the steps take at the bare ``mj_step`` time of their case, over ``cores``."""
+    return sum(n * mj_step_us[c] for c, n in steps.items()) * 1e-6 / cores
 
 
 def _bare_step_us(b: Body, act: np.ndarray) -> float:
@@ -49,11 +89,14 @@ def _closed_loop(s: Settings, b: Body, n: int, W: np.ndarray) -> tuple[float, np
     return (time.perf_counter() - t0) / n * 1e6, trial.act
 
 
-def bench_steps(s: Settings, n_steps: int = 4000, repeats: int = 7) -> dict:
-    """Closed-loop step vs bare ``mj_step`` over the same trajectory (same physics work)."""
+def bench_steps(s: Settings, n_steps: int = 4000, repeats: int = 7,
+                cases: list[str] | None = None) -> dict:
+    """Closed-loop step vs bare ``mj_step`` over the same trajectory (same physics work),
+    and the study's steps and floor (the study's own cases priced; with ``cases``, only
+    those are measured and no study figure is given)."""
     W = np.random.default_rng(0).normal(0, 0.02, size=(N_MUSCLES, 28))
     out: dict = {"mj_step_us": {}, "closed_loop_step_us": {}, "ratio": {}}
-    for case in s.cases:
+    for case in cases if cases is not None else s.cases:
         b = load_case(s, case)
         bare, closed = [], []
         for _ in range(repeats):  # interleaved so drifts in machine load hit both alike
@@ -63,10 +106,17 @@ def bench_steps(s: Settings, n_steps: int = 4000, repeats: int = 7) -> dict:
         out["mj_step_us"][case] = float(np.median(bare))
         out["closed_loop_step_us"][case] = float(np.median(closed))
         out["ratio"][case] = out["closed_loop_step_us"][case] / out["mj_step_us"][case]
+    if cases is not None:
+        return out
+    steps = study_steps(s)
+    out["study_steps"] = sum(steps.values())
+    out["study_steps_by_case"] = steps
+    out["study_floor_s"] = floor_s(steps, out["mj_step_us"], STUDY_CORES)
     return out
 
 
 def bench_learn(s: Settings, seed: int = 0) -> dict:
+    """One curriculum in process, then the bare ``mj_step`` time of its cases (same run)."""
     import torch
 
     from g2p.learn import run_curriculum
@@ -75,8 +125,13 @@ def bench_learn(s: Settings, seed: int = 0) -> dict:
     conf = cfg_mod.Configuration(feedback=True, tactile=True, ann="multi")
     t0 = time.perf_counter()
     r = run_curriculum(s, "E2H", "cyclical", conf, seed)
-    return {"learn_total_s": time.perf_counter() - t0, "learn_sim_s": r.timing.sim_s,
-            "learn_train_s": r.timing.train_s, "configuration": conf.name,
+    total = time.perf_counter() - t0
+    bare = bench_steps(s, cases=sorted(r.timing.steps), n_steps=2000, repeats=3)["mj_step_us"]
+    floor = floor_s(r.timing.steps, bare, 1)
+    return {"learn_total_s": total, "learn_sim_s": r.timing.sim_s,
+            "learn_train_s": r.timing.train_s, "learn_steps": sum(r.timing.steps.values()),
+            "learn_steps_by_case": r.timing.steps, "learn_floor_s": floor,
+            "learn_ratio": total / floor, "mj_step_us": bare, "configuration": conf.name,
             "backward_rmse_deg": {a.case: float(np.degrees(a.rmse_rad)) for a in r.backward}}
 
 

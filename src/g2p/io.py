@@ -102,7 +102,18 @@ def write_parquet(df: pl.DataFrame, path: str | Path, meta: dict) -> None:
     table = df.to_arrow()
     table = table.replace_schema_metadata({**(table.schema.metadata or {}),
                                            META_KEY: json.dumps(meta, default=str).encode()})
-    atomic_write(path, lambda tmp: pq.write_table(table, tmp, compression="zstd"))
+    atomic_write(path, lambda tmp: write_arrow(table, tmp))
+
+
+def write_arrow(table: pa.Table, path: str) -> None:
+    """Parquet with zstd; float columns byte-stream-split (about half the size of plain zstd
+    on the per-step records, whose float bytes compress far better split by byte position),
+    the others dictionary-encoded. Any Parquet reader (pyarrow, polars, pandas, duckdb)
+    decodes both."""
+    floats = [f.name for f in table.schema if pa.types.is_floating(f.type)]
+    others = [f.name for f in table.schema if f.name not in floats]
+    pq.write_table(table, path, compression="zstd", use_byte_stream_split=floats or False,
+                   use_dictionary=others or False)
 
 
 def read_parquet(path: str | Path) -> pl.DataFrame:

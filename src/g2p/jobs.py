@@ -12,6 +12,7 @@ Heavy modules (MuJoCo, torch) are imported inside the jobs that need them.
 from __future__ import annotations
 
 import contextlib
+import json
 import logging
 import os
 import time
@@ -54,6 +55,12 @@ def _meta(cfg: Mapping, seed: int | None, **extra) -> dict:
     return io.provenance(config_hash(dict(cfg)), seed, **extra)
 
 
+def log_steps(steps: Mapping[str, int]) -> None:
+    """Log the MuJoCo steps a job simulated per case, in one line tests and users can sum
+    (``bench`` states the study's count and its floor from the config)."""
+    log.info("mujoco steps %s", json.dumps(dict(steps), sort_keys=True))
+
+
 def _labels(curriculum: str, task: str, conf: Configuration, seed: int) -> dict:
     return {"curriculum": curriculum, "task": task, **conf.as_dict(), "seed": seed}
 
@@ -71,6 +78,7 @@ def babble_job(cfg: Mapping, case: str, seed: int, out: str | Path) -> None:
     write_trial(trial, out, _meta(cfg, seed, stage="babble", case=case), case)
     log.info("babbling %s seed %d: %d steps in %.2f s", case, seed, len(trial),
              time.perf_counter() - t0)
+    log_steps({case: len(trial)})
 
 
 def scaling_babble_job(cfg: Mapping, curriculum: str, seed: int, out: str | Path) -> None:
@@ -81,6 +89,7 @@ def scaling_babble_job(cfg: Mapping, curriculum: str, seed: int, out: str | Path
     trial = scaling_babble(s, curriculum, seed)
     write_trial(trial, out, _meta(cfg, seed, stage="scaling", curriculum=curriculum,
                                   case=s.learn.scaling_case), s.learn.scaling_case)
+    log_steps({s.learn.scaling_case: len(trial)})
 
 
 # --- learning ---------------------------------------------------------------------------------
@@ -95,7 +104,7 @@ def learn_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed
     from g2p import inverse_map as im
     from g2p import learn
     from g2p.controller import save_affine
-    from g2p.tables import attempts_frame, forward_frame
+    from g2p.tables import attempts_frame, forward_frame, kept_records
     from g2p.trial import qpos_meta, read_trial
 
     torch.set_num_threads(1)
@@ -115,8 +124,9 @@ def learn_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed
         sdir = stages / f"stage{stage}-{case}"
         smeta = {**meta, "stage": stage, "case": case}
         im.save_checkpoint(model, sdir / "model.pt", {**labels, "stage": stage, "case": case})
-        io.write_parquet(attempts_frame(attempts), sdir / "trials.parquet",
-                         {**smeta, **qpos_meta((a.case, a.trial) for a in attempts)})
+        kept = kept_records(attempts, s.learn.keep_every_attempt)
+        io.write_parquet(attempts_frame(kept), sdir / "trials.parquet",
+                         {**smeta, **qpos_meta((a.case, a.trial) for a in kept)})
         io.write_parquet(forward_frame(attempts, labels), sdir / "forward.parquet", smeta)
         log.info("stage %d %s: rmse %s", stage, case, [round(a.rmse_rad, 4) for a in attempts])
 
@@ -128,6 +138,7 @@ def learn_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed
     io.write_parquet(forward_frame(r.forward, labels), out_forward, meta)
     log.info("run done in %.2f s (sim %.2f s, train %.2f s)", time.perf_counter() - t0,
              r.timing.sim_s, r.timing.train_s)
+    log_steps(r.timing.steps)
 
 
 def backward_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed: int,
@@ -152,6 +163,10 @@ def backward_job(cfg: Mapping, curriculum: str, task: str, configuration: str, s
     io.write_parquet(backward_frame(attempts, reference, labels), out_errors, meta)
     log.info("backward: %s", {a.case: round(a.rmse_rad, 4) for a in attempts})
     log.info("least-squares reference: %s", {a.case: round(a.rmse_rad, 4) for a in reference})
+    steps: dict[str, int] = {}
+    for a in attempts + reference:
+        steps[a.case] = steps.get(a.case, 0) + (len(a.trial) if a.trial else 0)
+    log_steps(steps)
 
 
 # --- tables, statistics, figures ----------------------------------------------------------------
@@ -193,6 +208,7 @@ def summary_job(forward: str | Path, backward: str | Path, anova: str | Path, ou
 
 def audit_case_job(cfg: Mapping, case: str, out_row: str | Path, out_postures: str | Path) -> None:
     from g2p import audit
+    from g2p.babble import n_steps
     from g2p.body import load_case
 
     s = settings.from_config(cfg)
@@ -209,6 +225,8 @@ def audit_case_job(cfg: Mapping, case: str, out_row: str | Path, out_postures: s
     ]).with_columns(case=pl.lit(case))
     io.write_parquet(post, out_postures, meta)
     log.info("audit %s: %s", case, row.as_dict())
+    hold = n_steps(s.audit.hold_s, load_case(s, case).dt)
+    log_steps({case: len(q_hold) * hold + len(q_babble)})
 
 
 def audit_job(cfg: Mapping, rows: list[str | Path], postures: list[str | Path],

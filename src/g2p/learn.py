@@ -15,8 +15,8 @@ for the backward test; the net's initial weights on (seed, curriculum, task, con
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 import torch
@@ -33,8 +33,15 @@ from g2p.sim import SimulationError, Trial, run_open_loop
 
 @dataclass
 class Timing:
+    """Where a run's time went, and the MuJoCo steps it simulated per case (the floor's
+    count: ``bench`` prices each case's steps at its bare ``mj_step`` time)."""
+
     sim_s: float = 0.0
     train_s: float = 0.0
+    steps: dict[str, int] = field(default_factory=dict)
+
+    def add_steps(self, case: str, trials: Sequence[Trial | None]) -> None:
+        self.steps[case] = self.steps.get(case, 0) + sum(len(t) for t in trials if t)
 
 
 class Dataset:
@@ -128,6 +135,7 @@ def learn_case(settings: Settings, body: Body, model: im.InverseMap, data: Datas
         trial = attempt(body, W, bias, conf, settings.feedback, target,
                         f"{task} attempt, case {case!r} refinement {refinement}")
         timing.sim_s += time.perf_counter() - t0
+        timing.add_steps(case, [trial])
         a = Attempt(stage, case, refinement, *score(settings.learn.error_window, target, trial),
                     trial, target)
         attempts.append(a)
@@ -197,11 +205,14 @@ def run_curriculum(settings: Settings, curriculum: str, task: str, conf: Configu
     bodies = [load_case(settings, c.name) for c in settings.curriculum(curriculum)]
     t0 = time.perf_counter()
     if scale is None:
-        scale = input_scale(scaling_babble(settings, curriculum, seed))
+        scaling = scaling_babble(settings, curriculum, seed)
+        timing.add_steps(settings.learn.scaling_case, [scaling])
+        scale = input_scale(scaling)
     babblings = dict(babblings or {})
     for b in bodies:
         if b.case not in babblings:
             babblings[b.case] = babble(settings, b, seed)
+            timing.add_steps(b.case, [babblings[b.case]])
     timing.sim_s += time.perf_counter() - t0
     model = new_model(settings, conf, scale, seed, curriculum, task)
     data = Dataset()
@@ -219,4 +230,6 @@ def run_curriculum(settings: Settings, curriculum: str, task: str, conf: Configu
         back = backward(settings, bodies, *im.to_affine(model), conf, task, seed)
         ref_back = backward(settings, bodies, *ref, conf, task, seed, diverged_as_nan=True)
         timing.sim_s += time.perf_counter() - t0
+        for a in back + ref_back:
+            timing.add_steps(a.case, [a.trial])
     return CurriculumResult(forward, model, timing, ref, back, ref_back)

@@ -222,6 +222,7 @@ class Learn:
     refinements: int
     scaling_case: str
     error_window: float
+    keep_every_attempt: bool  # per-step records of every attempt, not only first and last
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import polars as pl
 
-from g2p.layout import Q_COLS
+from g2p.layout import DDQ_COLS, Q_COLS
 from g2p.trial import qpos_cols, trial_frame
 
 if TYPE_CHECKING:  # the schemas need no simulator
@@ -53,11 +53,26 @@ def backward_frame(attempts: Sequence[Attempt], reference: Sequence[Attempt],
     return pl.DataFrame(rows, schema=BACKWARD_SCHEMA)
 
 
+def kept_records(attempts: Sequence[Attempt], every: bool) -> list[Attempt]:
+    """The attempts of one case whose per-step record is kept (``learn.keep_every_attempt``).
+
+    By default the first attempt after babbling (refinement 1) and the last one: what the
+    case's learning started from and reached. Every attempt's errors stay in ``forward``.
+    """
+    if every or not attempts:
+        return list(attempts)
+    last = max(a.refinement for a in attempts)
+    return [a for a in attempts if a.refinement in (1, last)]
+
+
 def attempts_frame(attempts: Sequence[Attempt]) -> pl.DataFrame:
     """Per-step records of several attempts, with the desired angles beside the measured.
 
     Cases with fewer generalized coordinates (``air``) get null ``qpos_*`` columns where
-    the others have them, so that one file holds every case (``g2p.trial``).
+    the others have them, so that one file holds every case (``g2p.trial``). The joint
+    accelerations are left out: they are the forward difference of ``dq_*``
+    (``trial.derived_ddq``; the inverse map's training reads them from the babbling files and
+    from the attempts in memory, never from these records).
     """
     nq = max(a.trial.qpos.shape[1] for a in attempts)
     frames = []
@@ -67,5 +82,5 @@ def attempts_frame(attempts: Sequence[Attempt]) -> pl.DataFrame:
                for i, c in enumerate(Q_COLS)}
         pad = {c: pl.lit(None, dtype=pl.Float32)
                for c in qpos_cols(nq)[a.trial.qpos.shape[1]:]}
-        frames.append(df.with_columns(**pad, **des))
+        frames.append(df.drop(DDQ_COLS).with_columns(**pad, **des))
     return pl.concat(frames)

@@ -17,7 +17,7 @@ file holding several cases, the ``qpos_*`` columns a case does not have are null
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -90,6 +90,23 @@ def frame_qpos_cols(df: pl.DataFrame) -> list[str]:
     """The ``qpos_*`` columns of a dataset, in index order."""
     return sorted((c for c in df.columns if c.startswith(QPOS_PREFIX)),
                   key=lambda c: int(c[len(QPOS_PREFIX):]))
+
+
+def derived_ddq(df: pl.DataFrame, dt: float,
+                by: Sequence[str] = ("stage", "case", "refinement")) -> pl.DataFrame:
+    """``df`` with the ``ddq_*`` columns an attempt record leaves out, from its ``dq_*``.
+
+    The forward difference ``(dq[t+1] - dq[t]) / dt`` within each trial (rows grouped by
+    ``by`` where present), as the simulator computes it but from the float32 velocities (so
+    equal to the recorded one up to float32 rounding); the last step of each trial has no
+    next velocity and gets null.
+    """
+    keys = [k for k in by if k in df.columns]
+    exprs = []
+    for dq, ddq in zip(DQ_COLS, DDQ_COLS, strict=True):
+        nxt = pl.col(dq).shift(-1)
+        exprs.append(((nxt.over(keys) if keys else nxt) - pl.col(dq)).truediv(dt).alias(ddq))
+    return df.with_columns(exprs)
 
 
 def trial_from_frame(df: pl.DataFrame) -> Trial:

@@ -208,11 +208,15 @@ properties:
   learn:
     type: object
     additionalProperties: false
-    required: [refinements, scaling_case, error_window]
+    required: [refinements, scaling_case, error_window, keep_every_attempt]
     properties:
       refinements: {$ref: "#/$defs/nonnegint"}
       scaling_case: {$ref: "#/$defs/case_name"}
       error_window: {type: number, exclusiveMinimum: 0, maximum: 1}
+      keep_every_attempt:
+        description: keep every attempt's per-step record (default only each case's first
+          attempt after babbling and its last; the errors of every attempt stay in the tables)
+        type: boolean
   seeds:
     type: array
     minItems: 1

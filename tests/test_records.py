@@ -1,0 +1,123 @@
+"""Per-step records on disk: which attempts are kept, their encoding, every reader, and the
+data comparison of two results roots."""
+
+from __future__ import annotations
+
+import duckdb
+import numpy as np
+import pandas as pd
+import polars as pl
+import pyarrow.parquet as pq
+import pytest
+
+from g2p import compare, io
+from g2p.babble import babble_activations, n_steps
+from g2p.layout import DDQ_COLS, DQ_COLS, N_MUSCLES
+from g2p.perform import Attempt
+from g2p.sim import run_open_loop
+from g2p.tables import attempts_frame, kept_records
+from g2p.tasks import desired
+from g2p.trial import derived_ddq
+
+
+def _attempt(body, refinement: int, seed: int, cyclical) -> Attempt:
+    act = babble_activations(n_steps(0.3, body.dt), N_MUSCLES, body.dt, 3.0,
+                             np.random.default_rng(seed))
+    trial = run_open_loop(body, act)
+    target = desired(cyclical, body.dt, None)
+    n = len(trial)
+    target = type(target)(q=target.q[:n], dq=target.dq[:n], ddq=target.ddq[:n])
+    return Attempt(0, body.case, refinement, 0.1, 0.5, trial, target)
+
+
+@pytest.fixture(scope="module")
+def attempts(bodies, settings):
+    """Four attempts of the floor case (refinements 0-3), then one backward trial in air."""
+    cyc = settings.task.cyclical
+    return ([_attempt(bodies["floor"], r, r, cyc) for r in range(4)],
+            _attempt(bodies["air"], -1, 9, cyc))
+
+
+def test_default_keeps_first_after_babbling_and_last(attempts):
+    forward, _ = attempts
+    assert [a.refinement for a in kept_records(forward, every=False)] == [1, 3]
+    assert [a.refinement for a in kept_records(forward, every=True)] == [0, 1, 2, 3]
+    assert [a.refinement for a in kept_records(forward[1:2], every=False)] == [1]
+
+
+def test_records_are_byte_stream_split_zstd_and_drop_ddq(attempts, tmp_path):
+    forward, _ = attempts
+    path = tmp_path / "trials.parquet"
+    io.write_parquet(attempts_frame(forward), path, {"seed": 0})
+    md = pq.ParquetFile(path).metadata
+    names = md.schema.names
+    assert not set(DDQ_COLS) & set(names)
+    rg = md.row_group(0)
+    for i, name in enumerate(names):
+        col = rg.column(i)
+        assert col.compression == "ZSTD", (name, col.compression)
+        if name.startswith(("q_", "dq_", "qpos_", "act_", "touch_", "qdes_")) or name == "time":
+            assert "BYTE_STREAM_SPLIT" in col.encodings, (name, col.encodings)
+
+
+def test_ddq_is_derivable_from_the_record(attempts, bodies):
+    forward, _ = attempts
+    df = derived_ddq(attempts_frame(forward), bodies["floor"].dt)
+    dt = bodies["floor"].dt
+    for a in forward:
+        rows = df.filter(pl.col("refinement") == a.refinement)
+        got = rows.select(DDQ_COLS).to_numpy()
+        assert np.isnan(got[-1]).all()  # no velocity after the last step
+        # float32 velocities: each of the two differenced values is off by at most half an
+        # ulp of float32 at its magnitude
+        bound = 2 * np.finfo(np.float32).eps * np.abs(a.trial.dq).max() / dt
+        np.testing.assert_allclose(got[:-1], a.trial.ddq[:-1], rtol=0, atol=bound)
+        assert np.abs(a.trial.ddq[:-1]).max() > 100 * bound  # the check is not trivial
+
+
+def test_polars_pandas_duckdb_read_the_same_records(attempts, tmp_path):
+    forward, back = attempts
+    path = tmp_path / "backward_trials.parquet"
+    frame = attempts_frame([forward[0], back])
+    io.write_parquet(frame, path, {"seed": 0})
+    pol = pl.read_parquet(path)
+    pan = pd.read_parquet(path)
+    con = duckdb.connect()
+    duck = pl.from_arrow(con.sql(f"SELECT * FROM read_parquet('{path}')").to_arrow_table())
+    assert pol.columns == list(pan.columns) == duck.columns == frame.columns
+    np.testing.assert_array_equal(pol["qpos_5"].to_numpy(), pan["qpos_5"].to_numpy())
+    np.testing.assert_array_equal(duck.select(DQ_COLS).to_numpy(), frame.select(DQ_COLS).to_numpy())
+    # air has 8 coordinates, the floor 12: duckdb sees air's root columns as NULL
+    n_null = con.execute(f"SELECT count(*) FROM read_parquet('{path}') WHERE qpos_11 IS NULL "
+                         "AND \"case\" = 'air'").fetchone()[0]
+    assert n_null == len(back.trial)
+    meta = con.execute(f"SELECT value FROM parquet_kv_metadata('{path}') WHERE key = 'g2p'"
+                       ).fetchone()[0]
+    assert b'"seed": 0' in meta
+
+
+def test_compare_is_bitwise_on_shared_columns_and_kept_attempts(attempts, tmp_path):
+    forward, _ = attempts
+    ref, new = tmp_path / "ref", tmp_path / "new"
+    full = attempts_frame(forward).with_columns(pl.lit(1.0).alias("ddq_x"))
+    io.write_parquet(full, ref / "trials.parquet", {"seed": 0})
+    io.write_parquet(attempts_frame(kept_records(forward, False)), new / "trials.parquet",
+                     {"seed": 1})  # other metadata: not compared
+    assert compare.compare_roots(ref, new)[0] == []
+    bad = attempts_frame(kept_records(forward, False))
+    bad = bad.with_columns(pl.when(pl.int_range(pl.len()) == 7).then(-pl.col("q_rb_thigh"))
+                           .otherwise(pl.col("q_rb_thigh")).alias("q_rb_thigh"))
+    io.write_parquet(bad, new / "trials.parquet", {"seed": 0})
+    diffs, _ = compare.compare_roots(ref, new)
+    assert diffs == ["trials.parquet: column q_rb_thigh: values differ"]
+    (new / "trials.parquet").unlink()
+    assert compare.compare_roots(ref, new)[0] == ["trials.parquet: missing in NEW"]
+
+
+def test_compare_tells_nan_apart_only_by_bits():
+    a = pl.DataFrame({"x": [1.0, float("nan"), 0.0]})
+    assert compare.compare_frames(a, a.clone()) == []
+    assert compare.compare_frames(a, pl.DataFrame({"x": [1.0, float("nan"), -0.0]})) == [
+        "column x: values differ"]
+    assert compare.compare_frames(a, pl.DataFrame({"x": [1.0, None, 0.0]})) == [
+        "column x: values differ"]
