@@ -3,11 +3,20 @@
 As in the published G2P code, each muscle's activation is redrawn uniformly in
 [low, high] with probability ``rate * dt`` at every step (about once a second at 1 Hz),
 independently of the other muscles; all muscles are drawn at the first step.
+
+The babbling trials live here, not in ``learn``, so the babbling jobs import none of the
+learning loop's code (``g2p.codehash``: a change to the controller reruns no babbling).
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from g2p.body import Body, load_case
+from g2p.config import rng
+from g2p.layout import N_MUSCLES
+from g2p.settings import Settings
+from g2p.sim import DivergedError, SimulationError, Trial, run_open_loop
 
 
 def babble_activations(n_steps: int, n_muscles: int, dt: float, switch_rate_hz: float,
@@ -28,3 +37,21 @@ def babble_activations(n_steps: int, n_muscles: int, dt: float, switch_rate_hz: 
 def n_steps(duration_s: float, dt: float) -> int:
     """Number of simulation steps in ``duration_s`` seconds."""
     return int(round(duration_s / dt))
+
+
+def babble(settings: Settings, body: Body, seed: int, *stream: str) -> Trial:
+    """60 s (config) of motor babbling on ``body`` from the stream (seed, 'babble', case)."""
+    bc = settings.babble
+    acts = babble_activations(n_steps(bc.duration_s, body.dt), N_MUSCLES, body.dt,
+                              bc.switch_rate_hz, rng(seed, "babble", body.case, *stream),
+                              bc.low, bc.high)
+    try:
+        return run_open_loop(body, acts, what=f"babbling ({body.case}, seed {seed})")
+    except SimulationError as e:
+        raise DivergedError(str(e)) from e
+
+
+def scaling_babble(settings: Settings, curriculum: str, seed: int) -> Trial:
+    """The babbling that measures input spreads, once per curriculum and seed."""
+    body = load_case(settings, settings.learn.scaling_case)
+    return babble(settings, body, seed, "scaling", curriculum)

@@ -1,9 +1,10 @@
 """Datasets and provenance: atomic Parquet writes that carry where they came from.
 
 Every Parquet file holds, in its schema metadata under ``g2p``, the config hash of what made it,
-the seed, the package versions and the git commit. Files are written to a temporary name and
-renamed, so a killed job never leaves a half-written file that looks finished; a truncated or
-foreign file makes the reader fail with a message naming it.
+the seed, the hash of the library code its job ran, the package versions and the git commit.
+Files are written to a temporary name and renamed, so a killed job never leaves a half-written
+file that looks finished; a truncated or foreign file makes the reader fail with a message
+naming it.
 """
 
 from __future__ import annotations
@@ -51,10 +52,12 @@ def git_commit(cwd: str | Path | None = None) -> str:
         return "unknown"
 
 
-def provenance(config_hash: str, seed: int | None, **extra) -> dict:
-    """The metadata every dataset carries."""
-    return {"config_hash": config_hash, "seed": seed, "packages": package_versions(),
-            "git_commit": git_commit(), **extra}
+def provenance(config_hash: str, seed: int | None, code_hash: str | None = None,
+               **extra) -> dict:
+    """The metadata every dataset carries; ``code_hash`` is the job's ``g2p.codehash`` digest
+    (the rule's ``code`` param), None outside the pipeline."""
+    return {"config_hash": config_hash, "seed": seed, "code_hash": code_hash,
+            "packages": package_versions(), "git_commit": git_commit(), **extra}
 
 
 def remove_stale_tmp(path: str | Path) -> None:

@@ -50,8 +50,8 @@ def job_log(path: str | Path | None) -> Iterator[None]:
             root.removeHandler(handler)
 
 
-def _meta(cfg: Mapping, seed: int | None, **extra) -> dict:
-    return io.provenance(config_hash(dict(cfg)), seed, **extra)
+def _meta(cfg: Mapping, seed: int | None, code: str | None, **extra) -> dict:
+    return io.provenance(config_hash(dict(cfg)), seed, code, **extra)
 
 
 def _labels(curriculum: str, task: str, conf: Configuration, seed: int) -> dict:
@@ -60,26 +60,28 @@ def _labels(curriculum: str, task: str, conf: Configuration, seed: int) -> dict:
 
 # --- babbling ---------------------------------------------------------------------------------
 
-def babble_job(cfg: Mapping, case: str, seed: int, out: str | Path) -> None:
+def babble_job(cfg: Mapping, case: str, seed: int, out: str | Path,
+               code: str | None = None) -> None:
+    from g2p.babble import babble
     from g2p.body import load_case
-    from g2p.learn import babble
     from g2p.trial import write_trial
 
     s = settings.from_config(cfg)
     t0 = time.perf_counter()
     trial = babble(s, load_case(s, case), seed)
-    write_trial(trial, out, _meta(cfg, seed, stage="babble", case=case))
+    write_trial(trial, out, _meta(cfg, seed, code, stage="babble", case=case))
     log.info("babbling %s seed %d: %d steps in %.2f s", case, seed, len(trial),
              time.perf_counter() - t0)
 
 
-def scaling_babble_job(cfg: Mapping, curriculum: str, seed: int, out: str | Path) -> None:
-    from g2p.learn import scaling_babble
+def scaling_babble_job(cfg: Mapping, curriculum: str, seed: int, out: str | Path,
+                       code: str | None = None) -> None:
+    from g2p.babble import scaling_babble
     from g2p.trial import write_trial
 
     s = settings.from_config(cfg)
     trial = scaling_babble(s, curriculum, seed)
-    write_trial(trial, out, _meta(cfg, seed, stage="scaling", curriculum=curriculum,
+    write_trial(trial, out, _meta(cfg, seed, code, stage="scaling", curriculum=curriculum,
                                   case=s.learn.scaling_case))
 
 
@@ -87,7 +89,8 @@ def scaling_babble_job(cfg: Mapping, curriculum: str, seed: int, out: str | Path
 
 def learn_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed: int,
               scaling: str | Path, babblings: list[str | Path], out_forward: str | Path,
-              out_model: str | Path, out_affine: str | Path, out_stages: str | Path) -> None:
+              out_model: str | Path, out_affine: str | Path, out_stages: str | Path,
+              code: str | None = None) -> None:
     """One run: ``learn.run_curriculum`` on the babblings read from the inputs; each stage's
     checkpoint, trials and forward errors written as the stage ends."""
     import torch
@@ -106,7 +109,7 @@ def learn_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed
         raise ValueError(f"expected {len(cases)} babbling files for {curriculum}, got "
                          f"{len(babblings)}")
     labels = _labels(curriculum, task, conf, seed)
-    meta = _meta(cfg, seed, curriculum=curriculum, task=task, configuration=configuration)
+    meta = _meta(cfg, seed, code, curriculum=curriculum, task=task, configuration=configuration)
     scale = learn.input_scale(read_trial(scaling))
     trials = {c: read_trial(p) for c, p in zip(cases, babblings, strict=True)}
     stages = Path(out_stages)
@@ -130,7 +133,8 @@ def learn_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed
 
 
 def backward_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed: int,
-                 affine: str | Path, out_errors: str | Path, out_trials: str | Path) -> None:
+                 affine: str | Path, out_errors: str | Path, out_trials: str | Path,
+                 code: str | None = None) -> None:
     """The frozen final map, and the least-squares reference, on every case's backward test."""
     from g2p.body import load_case
     from g2p.controller import load_affine
@@ -144,7 +148,7 @@ def backward_job(cfg: Mapping, curriculum: str, task: str, configuration: str, s
     attempts = backward(s, bodies, *load_affine(affine, labels), conf, task, seed)
     reference = backward(s, bodies, *load_affine(affine, labels, reference=True), conf, task,
                          seed, diverged_as_nan=True)
-    meta = _meta(cfg, seed, curriculum=curriculum, task=task, configuration=configuration)
+    meta = _meta(cfg, seed, code, curriculum=curriculum, task=task, configuration=configuration)
     io.write_parquet(attempts_frame(attempts), out_trials, meta)
     io.write_parquet(backward_frame(attempts, reference, labels), out_errors, meta)
     log.info("backward: %s", {a.case: round(a.rmse_rad, 4) for a in attempts})
@@ -153,19 +157,20 @@ def backward_job(cfg: Mapping, curriculum: str, task: str, configuration: str, s
 
 # --- tables, statistics, figures ----------------------------------------------------------------
 
-def concat_job(inputs: list[str | Path], out: str | Path) -> None:
+def concat_job(inputs: list[str | Path], out: str | Path, code: str | None = None) -> None:
     """Stack per-run tables into one (the user-facing table)."""
     frames = [io.read_parquet(p) for p in inputs]
     df = pl.concat(frames) if frames else pl.DataFrame()
-    io.write_parquet(df, out, io.provenance(config_hash([str(p) for p in inputs]), None,
+    io.write_parquet(df, out, io.provenance(config_hash([str(p) for p in inputs]), None, code,
                                             n_runs=len(frames)))
 
 
-def anova_job(forward: str | Path, backward: str | Path, out: str | Path) -> None:
+def anova_job(forward: str | Path, backward: str | Path, out: str | Path,
+              code: str | None = None) -> None:
     from g2p.stats import anova_table
 
     df = anova_table(io.read_parquet(forward), io.read_parquet(backward))
-    io.write_parquet(df, out, io.provenance(io.read_meta(forward)["config_hash"], None))
+    io.write_parquet(df, out, io.provenance(io.read_meta(forward)["config_hash"], None, code))
 
 
 def figures_job(forward: str | Path, backward: str | Path, anova: str | Path,
@@ -188,7 +193,8 @@ def summary_job(forward: str | Path, backward: str | Path, anova: str | Path, ou
 
 # --- the body audit -----------------------------------------------------------------------------
 
-def audit_case_job(cfg: Mapping, case: str, out_row: str | Path, out_postures: str | Path) -> None:
+def audit_case_job(cfg: Mapping, case: str, out_row: str | Path, out_postures: str | Path,
+                   code: str | None = None) -> None:
     from g2p import audit
     from g2p.body import load_case
 
@@ -196,7 +202,7 @@ def audit_case_job(cfg: Mapping, case: str, out_row: str | Path, out_postures: s
     row, q_hold, q_babble = audit.audit_case(load_case(s, case), s.audit, s.babble,
                                              s.task.cyclical, s.body.torso.half_size[2],
                                              s.audit.seed)
-    meta = _meta(cfg, s.audit.seed, stage="audit", case=case)
+    meta = _meta(cfg, s.audit.seed, code, stage="audit", case=case)
     io.write_parquet(pl.DataFrame([row.as_dict()]), out_row, meta)
     post = pl.concat([
         pl.DataFrame(q_hold, schema=list(Q_COLS), orient="row").with_columns(
@@ -209,12 +215,12 @@ def audit_case_job(cfg: Mapping, case: str, out_row: str | Path, out_postures: s
 
 
 def audit_job(cfg: Mapping, rows: list[str | Path], postures: list[str | Path],
-              out_table: str | Path, out_figure: str | Path) -> None:
+              out_table: str | Path, out_figure: str | Path, code: str | None = None) -> None:
     from g2p.figures import audit_figure
 
     s = settings.from_config(cfg)
     table = pl.concat([io.read_parquet(p) for p in rows])
-    io.write_parquet(table, out_table, _meta(cfg, s.audit.seed, stage="audit"))
+    io.write_parquet(table, out_table, _meta(cfg, s.audit.seed, code, stage="audit"))
     audit_figure(pl.concat([io.read_parquet(p) for p in postures]), s.task.cyclical,
                  Path(out_figure))
     log.info("audit table:\n%s", table)

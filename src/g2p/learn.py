@@ -22,13 +22,12 @@ import numpy as np
 import torch
 
 from g2p import inverse_map as im
-from g2p.babble import babble_activations, n_steps
+from g2p.babble import babble, scaling_babble
 from g2p.body import Body, load_case
 from g2p.config import Configuration, rng
-from g2p.layout import N_MUSCLES
-from g2p.perform import Attempt, DivergedError, attempt, backward, score, task_trajectory
+from g2p.perform import Attempt, attempt, backward, score, task_trajectory
 from g2p.settings import Ann, Settings
-from g2p.sim import SimulationError, Trial, run_open_loop
+from g2p.sim import Trial
 
 
 @dataclass
@@ -74,24 +73,6 @@ def samples(trial: Trial) -> tuple[np.ndarray, np.ndarray]:
     touch_prev = np.vstack([np.zeros((1, trial.touch.shape[1])), trial.touch[:-1]])
     X = np.hstack([trial.q, trial.dq, trial.ddq, touch_prev]).astype(np.float32)
     return X, trial.act.astype(np.float32)
-
-
-def babble(settings: Settings, body: Body, seed: int, *stream: str) -> Trial:
-    """60 s (config) of motor babbling on ``body`` from the stream (seed, 'babble', case)."""
-    bc = settings.babble
-    acts = babble_activations(n_steps(bc.duration_s, body.dt), N_MUSCLES, body.dt,
-                              bc.switch_rate_hz, rng(seed, "babble", body.case, *stream),
-                              bc.low, bc.high)
-    try:
-        return run_open_loop(body, acts, what=f"babbling ({body.case}, seed {seed})")
-    except SimulationError as e:
-        raise DivergedError(str(e)) from e
-
-
-def scaling_babble(settings: Settings, curriculum: str, seed: int) -> Trial:
-    """The babbling that measures input spreads, once per curriculum and seed."""
-    body = load_case(settings, settings.learn.scaling_case)
-    return babble(settings, body, seed, "scaling", curriculum)
 
 
 def input_scale(trial: Trial) -> np.ndarray:

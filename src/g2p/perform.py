@@ -16,12 +16,8 @@ from g2p.config import Configuration, rng
 from g2p.controller import AffineController
 from g2p.metrics import rmse, rmse_rel
 from g2p.settings import Feedback, Settings, Task
-from g2p.sim import SimulationError, Trial, run_closed_loop, run_open_loop
+from g2p.sim import DivergedError, SimulationError, Trial, run_closed_loop, run_open_loop
 from g2p.tasks import Desired, desired
-
-
-class DivergedError(RuntimeError):
-    """A trial of the learning loop diverged; the run stops and nothing is recorded."""
 
 
 @dataclass

@@ -19,8 +19,8 @@ from g2p.body import Body
 from g2p.layout import N_LEGS, N_MUSCLES
 from g2p.trial import Trial
 
-__all__ = ["SimulationError", "Trial", "hold_postures", "initial_state", "run_closed_loop",
-           "run_open_loop"]
+__all__ = ["DivergedError", "SimulationError", "Trial", "hold_postures", "initial_state",
+           "run_closed_loop", "run_open_loop"]
 
 _STATE = int(mujoco.mjtState.mjSTATE_TIME | mujoco.mjtState.mjSTATE_QPOS
              | mujoco.mjtState.mjSTATE_QVEL | mujoco.mjtState.mjSTATE_ACT)
@@ -31,6 +31,10 @@ _STATE_CTRL = _STATE | int(mujoco.mjtState.mjSTATE_CTRL)  # ctrl is stored last
 
 class SimulationError(RuntimeError):
     """The simulation diverged (NaN, or a MuJoCo warning such as bad accelerations)."""
+
+
+class DivergedError(RuntimeError):
+    """A trial of the learning loop diverged; the run stops and nothing is recorded."""
 
 
 def initial_state(body: Body) -> np.ndarray:

@@ -6,6 +6,7 @@ rule audit_case:
         row=results("audit/cases/{case}.parquet"),
         postures=results("audit/cases/{case}_postures.parquet"),
     params:
+        code=code("audit_case.py"),
         cfg=lambda w: sections("body", "cases", "babble", "task", "audit"),
     log:
         logs("audit/{case}.log"),
@@ -31,6 +32,7 @@ rule audit:
             category="Body audit",
         ),
     params:
+        code=code("audit.py"),
         cfg=lambda w: sections("task", "audit"),
     log:
         logs("audit/audit.log"),

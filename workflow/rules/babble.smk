@@ -6,6 +6,7 @@ rule babble:
     output:
         results("babble/{case}/seed{seed}.parquet"),
     params:
+        code=code("babble.py"),
         cfg=lambda w: sections("body", "cases", "babble"),
     log:
         logs("babble/{case}/seed{seed}.log"),
@@ -23,6 +24,7 @@ rule scaling_babble:
     output:
         results("scaling/{curriculum}/seed{seed}.parquet"),
     params:
+        code=code("scaling_babble.py"),
         cfg=lambda w: sections("body", "cases", "babble", "learn", curriculum=w.curriculum),
     log:
         logs("scaling/{curriculum}/seed{seed}.log"),

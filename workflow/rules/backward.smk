@@ -8,6 +8,7 @@ rule backward:
         errors=f"{RUN}/backward.parquet",
         trials=f"{RUN}/backward_trials.parquet",
     params:
+        code=code("backward.py"),
         cfg=lambda w: sections("body", "cases", "task", "feedback", "learn", curriculum=w.curriculum),
     log:
         logs("backward/{curriculum}/{task}/{configuration}/seed{seed}.log"),

@@ -5,6 +5,7 @@ import os
 from snakemake.utils import min_version
 
 import g2p.config as g2pcfg
+from g2p.codehash import script_hash
 from g2p.config import ANNS
 from g2p.settings import TASKS
 
@@ -48,6 +49,13 @@ def sections(*names, curriculum=None):
     if curriculum is not None:
         out["curricula"] = {curriculum: config["curricula"][curriculum]}
     return out
+
+
+def code(script):
+    """The hash of the library code a rule's job runs (``g2p.codehash``), one of its params:
+    a change to a module it imports reruns it and its dependants; comments, docstrings and
+    tests rerun nothing. (Snakemake itself also reruns a rule when its script changes.)"""
+    return script_hash(os.path.join(workflow.basedir, "workflow", "scripts", script)).digest
 
 
 def run_paths(name):

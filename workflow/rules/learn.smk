@@ -16,6 +16,7 @@ rule learn:
         affine=f"{RUN}/affine.npz",
         stages=directory(f"{RUN}/stages"),
     params:
+        code=code("learn.py"),
         cfg=lambda w: sections(
             "body", "cases", "task", "babble", "ann", "feedback", "learn", curriculum=w.curriculum
         ),

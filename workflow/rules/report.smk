@@ -7,6 +7,8 @@ rule anova:
         backward=results("tables/backward.parquet"),
     output:
         report(results("tables/anova.parquet"), caption="../report/anova.rst", category="Statistics"),
+    params:
+        code=code("anova.py"),
     log:
         logs("report/anova.log"),
     threads: 1
@@ -31,6 +33,8 @@ rule figures:
             caption="../report/figures.rst",
             category="Figures",
         ),
+    params:
+        code=code("figures.py"),
     log:
         logs("report/figures.log"),
     threads: 1
@@ -51,6 +55,7 @@ rule summary:
     output:
         report(results("summary.md"), caption="../report/summary.rst", category="Summary"),
     params:
+        code=code("summary.py"),
         paper=config["paper"],
         config_hash=g2pcfg.config_hash(config),
         command="snakemake --cores 2 --configfile "

@@ -6,6 +6,8 @@ rule forward_table:
         run_paths("forward.parquet"),
     output:
         results("tables/forward.parquet"),
+    params:
+        code=code("concat_tables.py"),
     log:
         logs("tables/forward.log"),
     threads: 1
@@ -23,6 +25,8 @@ rule backward_table:
         run_paths("backward.parquet"),
     output:
         results("tables/backward.parquet"),
+    params:
+        code=code("concat_tables.py"),
     log:
         logs("tables/backward.log"),
     threads: 1

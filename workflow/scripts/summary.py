@@ -9,5 +9,6 @@ with job_log(snakemake.log[0]):
                     "date": datetime.date.today().isoformat(),
                     "command": snakemake.params.command,
                     "config_hash": snakemake.params.config_hash,
+                    "code_hash": snakemake.params.code,
                     "commit": git_commit(),
                 }, snakemake.params.paper["authors_median_deg"])
