@@ -1,5 +1,7 @@
 # Two entry points; each creates .venv and installs the project (pinned) on first use.
-#   make study   run the full study (snakemake --cores 2, config/config.yaml)
+#   make study   run the full study (snakemake --cores 2, config/config.yaml);
+#                make study CONFIG=my.yaml adds an extra config file on top of the default.
+#                Resumes by itself after a kill; refuses while another run is alive here.
 #   make test    lint + unit tests + the quick preset of the real pipeline end to end
 
 VENV   := .venv
@@ -7,7 +9,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 CORES  ?= 2
 
-.PHONY: study test quick audit bench clean
+.PHONY: study study-slurm test test-slurm quick audit bench clean
 
 $(STAMP): pyproject.toml
 	python3 -m venv $(VENV)
@@ -17,12 +19,27 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 study: $(STAMP)
-	$(VENV)/bin/snakemake --cores $(CORES)
+	$(VENV)/bin/snakemake --cores $(CORES) $(if $(CONFIG),--configfile config/config.yaml $(CONFIG))
+
+# The full study through SLURM (profiles/slurm), from a login node's tmux or its own job;
+# account and partition from SBATCH_ACCOUNT / SBATCH_PARTITION when set.
+study-slurm: $(STAMP)
+	$(VENV)/bin/snakemake --profile profiles/slurm \
+	  $(if $(CONFIG),--configfile config/config.yaml $(CONFIG)) \
+	  $(if $(SBATCH_ACCOUNT)$(SBATCH_PARTITION),--default-resources \
+	    $(if $(SBATCH_ACCOUNT),slurm_account=$(SBATCH_ACCOUNT)) \
+	    $(if $(SBATCH_PARTITION),slurm_partition=$(SBATCH_PARTITION)))
 
 test: $(STAMP)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/snakemake --lint
 	$(PY) -m pytest
+
+# A real single-node SLURM on 127.0.0.1 (installs the Debian packages if missing, starts
+# munged, slurmctld and slurmd by hand, stops them by PID), the tiny preset through
+# profiles/slurm, compared with a local run (tests/slurm/run.sh). Needs root.
+test-slurm: $(STAMP)
+	VENV=$(abspath $(VENV)) bash tests/slurm/run.sh
 
 quick: $(STAMP)
 	$(VENV)/bin/snakemake --cores $(CORES) --configfile config/config.yaml config/quick.yaml

@@ -52,7 +52,7 @@ BACKWARD_SCHEMA = {
     "ann": pl.String, "seed": pl.Int64, "case": pl.String, "rmse_rad": pl.Float64,
     "rmse_rel": pl.Float64, "lsq_rmse_rad": pl.Float64, "lsq_rmse_rel": pl.Float64,
 }
-PROVENANCE_KEYS = {"config_hash", "seed", "packages", "git_commit"}
+PROVENANCE_KEYS = {"config_hash", "seed", "code_hash", "packages", "git_commit"}
 TABLES = ("forward", "backward", "anova")
 
 
@@ -86,12 +86,12 @@ def _describe(proc: subprocess.CompletedProcess) -> str:
             f"{_tail(proc.stderr)}")
 
 
-def smk(cwd: Path, *args: str, timeout: float = SHORT_TIMEOUT,
-        check: bool = True) -> subprocess.CompletedProcess:
+def smk(cwd: Path, *args: str, timeout: float = SHORT_TIMEOUT, check: bool = True,
+        env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
     """Run the venv's snakemake in ``cwd``; with ``check``, fail with the tail of its output."""
     cmd = [str(SNAKEMAKE), *args]
     try:
-        proc = subprocess.run(cmd, cwd=cwd, env=_env(), capture_output=True, text=True,
+        proc = subprocess.run(cmd, cwd=cwd, env=env or _env(), capture_output=True, text=True,
                               timeout=timeout)
     except subprocess.TimeoutExpired as e:
         pytest.fail(f"timed out after {timeout} s: {' '.join(cmd)}\n--- stderr (tail) ---\n"
@@ -434,19 +434,11 @@ def test_kill_and_resume_matches_uninterrupted_run(tiny_ref, tmp_path):
     assert not final.exists(), "the run finished before it was killed; tiny config too small?"
     assert len(done_at_kill) < len(learn_outputs), "every learn job finished before the kill"
 
-    # A plain rerun refuses: the SIGKILLed Snakemake left its lock (LockException, "--unlock")
-    # and, if the kill landed after a running job had written an output (learn's stages/
-    # directory, or a finished file not yet registered), incomplete-file markers
-    # (IncompleteFilesException, which Snakemake checks first).
-    plain = smk(work, *CORES, *TINY, check=False)
-    plain_out = plain.stdout + plain.stderr
-    assert plain.returncode != 0, f"a plain rerun after SIGKILL ran\n{_describe(plain)}"
-    assert "--unlock" in plain_out or "IncompleteFilesException" in plain_out, _describe(plain)
-    smk(work, "--unlock", *TINY)
-    # The workflow profile sets --rerun-incomplete: after unlocking, the same command resumes
-    # (a dry run, which takes no lock, already plans it).
-    probe = smk(work, "-n", *TINY, check=False)
-    assert probe.returncode == 0, _describe(probe)
+    # The SIGKILLed Snakemake left its locks (and maybe incomplete markers): the same command
+    # resumes with no manual step (g2p.runlock clears the stale locks while holding the run
+    # lock; the workflow profile sets --rerun-incomplete).
+    assert (work / ".snakemake" / "locks").is_dir() and any(
+        (work / ".snakemake" / "locks").iterdir()), "the killed run left no Snakemake lock"
     # What a writer killed mid-write leaves behind; rewriting its file must remove it.
     stale = final.parent / f".{final.name}.killed.tmp"
     stale.parent.mkdir(parents=True, exist_ok=True)
@@ -461,6 +453,41 @@ def test_kill_and_resume_matches_uninterrupted_run(tiny_ref, tmp_path):
     assert not leftovers, f"temporary files left in results/: {leftovers}"
     proc = smk(work, "-n", *TINY)
     assert "Nothing to be done" in proc.stdout + proc.stderr, _describe(proc)
+
+
+def test_second_run_beside_a_live_one_refuses_and_the_live_one_finishes(tiny_ref, tmp_path):
+    work = copy_workflow(tmp_path / "live")
+    holder = work / ".snakemake" / "g2p-run.holder"
+    out, err = open(tmp_path / "stdout", "w"), open(tmp_path / "stderr", "w")
+    live = subprocess.Popen([str(SNAKEMAKE), *CORES, *TINY], cwd=work, env=_env(),
+                            stdout=out, stderr=err, start_new_session=True)
+    try:
+        deadline = time.monotonic() + TINY_TIMEOUT
+        while not holder.exists():
+            assert live.poll() is None, f"the live run ended (exit {live.returncode}) early"
+            assert time.monotonic() < deadline, "the live run never took the run lock"
+            time.sleep(0.05)
+        t0 = time.perf_counter()
+        second = smk(work, *CORES, *TINY, check=False)
+        elapsed = time.perf_counter() - t0
+        assert live.poll() is None, "the live run finished before the second one was refused"
+        text = second.stdout + second.stderr
+        assert second.returncode != 0, f"a second run started beside a live one\n{text}"
+        assert "another run is in progress" in text and f"pid {live.pid}" in text, text
+        assert elapsed < SHORT_TIMEOUT / 2, f"the refusal took {elapsed:.1f} s"
+        # a dry run takes no lock: it still works beside the live run
+        probe = smk(work, "-n", *TINY, check=False)
+        assert probe.returncode == 0, _describe(probe)
+        assert live.wait(timeout=TINY_TIMEOUT) == 0, _tail((tmp_path / "stderr").read_text())
+    finally:
+        if live.poll() is None:
+            os.killpg(live.pid, signal.SIGKILL)
+            live.wait(timeout=30)
+        out.close()
+        err.close()
+    got, ref = tables(work, TINY_ROOT), tables(tiny_ref, TINY_ROOT)
+    for t in TABLES:
+        assert_frames_equal(got[t], ref[t], f"{t} table of the live run")
 
 
 # --- 6. a corrupted input fails the job, naming the file -----------------------------------------
@@ -520,3 +547,69 @@ def test_snakemake_lint_is_clean(tmp_path):
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, _describe(proc)
     assert "Lints for" not in out, f"snakemake --lint reports lints:\n{out}"
+
+
+# --- 9. code-aware reruns: a library change reruns exactly the jobs that import it ---------------
+
+@pytest.fixture(scope="module")
+def code_copy(tiny_ref, tmp_path_factory) -> tuple[Path, dict[str, str]]:
+    """The finished tiny run with its own copy of the library (src/, tests/) on PYTHONPATH."""
+    work = copy_run(tiny_ref, tmp_path_factory.mktemp("code") / "w")
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
+    shutil.copytree(ROOT / "src", work / "src", ignore=ignore)
+    shutil.copytree(ROOT / "tests", work / "tests", ignore=ignore)
+    env = _env()
+    env["PYTHONPATH"] = str(work / "src")
+    return work, env
+
+
+ALL_RULES = {"audit_case", "audit", "babble", "scaling_babble", "learn", "backward",
+             "forward_table", "backward_table", "anova", "figures", "summary"}
+
+
+@pytest.mark.parametrize(("path", "edit", "expected"), [
+    ("src/g2p/controller.py", lambda s: s + "\nEXTRA_CONSTANT = 1\n",
+     {"learn", "backward", "forward_table", "backward_table", "anova", "figures", "summary"}),
+    # the audit job draws its posture figure with g2p.figures (its cases do not rerun)
+    ("src/g2p/figures.py", lambda s: s + "\nEXTRA_CONSTANT = 1\n", {"figures", "audit"}),
+    ("src/g2p/io.py", lambda s: s + "\nEXTRA_CONSTANT = 1\n", ALL_RULES),
+    ("src/g2p/controller.py", lambda s: s.replace('"""', '"""Edited docstring. ', 1), set()),
+    ("src/g2p/learn.py", lambda s: s + "\n# a comment\n", set()),
+    ("tests/test_controller.py", lambda s: s + "\n\ndef test_extra():\n    assert 1\n", set()),
+], ids=["controller", "figures", "io", "docstring", "comment", "test-edit"])
+def test_code_change_dry_run_lists_exactly_its_jobs(code_copy, path, edit, expected):
+    work, env = code_copy
+    target = work / path
+    original = target.read_text()
+    target.write_text(edit(original))
+    try:
+        proc = smk(work, "-n", *TINY, env=env)
+    finally:
+        target.write_text(original)
+    rules = {rule for rule, _ in dry_run_jobs(proc.stdout + proc.stderr)} - {"all"}
+    assert rules == expected, f"{path}: dry run lists {sorted(rules)}\n{_describe(proc)}"
+    if expected:
+        assert "Params have changed" in proc.stdout + proc.stderr, _describe(proc)
+    back = smk(work, "-n", *TINY, env=env)
+    assert "Nothing to be done" in back.stdout + back.stderr, _describe(back)
+
+
+def test_provenance_records_the_jobs_code_hash(tiny_ref):
+    from g2p.codehash import script_hash
+
+    scripts = ROOT / "workflow" / "scripts"
+    runs = sorted((tiny_ref / TINY_ROOT / "runs").rglob("backward.parquet"))
+    assert runs
+    cases = {
+        "babble.py": sorted((tiny_ref / TINY_ROOT / "babble").rglob("*.parquet")),
+        "backward.py": runs,
+        "learn.py": [p.with_name("forward.parquet") for p in runs],
+        "concat_tables.py": [tiny_ref / TINY_ROOT / "tables" / "forward.parquet"],
+        "anova.py": [tiny_ref / TINY_ROOT / "tables" / "anova.parquet"],
+    }
+    for script, files in cases.items():
+        digest = script_hash(scripts / script).digest
+        for p in files:
+            assert read_meta(p)["code_hash"] == digest, f"{p}: {read_meta(p)}"
+    assert f"`{script_hash(scripts / 'summary.py').digest}`" in (
+        tiny_ref / TINY_ROOT / "summary.md").read_text()

@@ -1,10 +1,12 @@
 # Shared by every rule: config validation, the study grid, paths, per-job config subsets.
 
 import os
+import sys
 
 from snakemake.utils import min_version
 
 import g2p.config as g2pcfg
+from g2p import runlock
 from g2p.codehash import script_hash
 from g2p.config import ANNS
 from g2p.settings import TASKS
@@ -15,6 +17,13 @@ min_version("9.0")
 # The one validation: the JSON schema plus the cross-references, with messages naming the key,
 # the value and what is allowed (Snakemake's own validate() would print the whole schema).
 g2pcfg.validate(config)
+
+# One executing run per working directory, for the whole life of Snakemake's head process
+# (g2p.runlock): a second one fails here at once; holding it, stale Snakemake locks from a
+# killed run are removed, and the profile's rerun-incomplete resumes. Job processes re-parse
+# this file (cluster and group jobs) and must not take it.
+if workflow.is_main_process and runlock.executes(sys.argv[1:]):
+    RUN_LOCK = runlock.hold(os.getcwd())
 
 SEEDS = config["seeds"]
 CURRICULA = config["study"]["curricula"]
