@@ -37,10 +37,13 @@ QUICK_ROOT = Path("results") / "quick"
 TINY_ROOT = Path("results") / "tiny"
 CORES = ("--cores", "2")
 
-# Generous limits: a hang fails the test instead of blocking the suite.
-QUICK_TIMEOUT = 900
-TINY_TIMEOUT = 300
-SHORT_TIMEOUT = 120
+# Generous limits: a hang fails the test instead of blocking the suite. On a machine shared
+# with other work (a nice'd test run gets a small share of the CPU) scale them all with
+# G2P_TEST_TIMEOUT_SCALE.
+_SCALE = float(os.environ.get("G2P_TEST_TIMEOUT_SCALE", "1"))
+QUICK_TIMEOUT = 900 * _SCALE
+TINY_TIMEOUT = 300 * _SCALE
+SHORT_TIMEOUT = 120 * _SCALE
 
 FORWARD_SCHEMA = {
     "curriculum": pl.String, "task": pl.String, "feedback": pl.Boolean, "tactile": pl.Boolean,

@@ -1,0 +1,43 @@
+# SLURM execution (snakemake-executor-plugin-slurm, pinned in pyproject.toml), from the study's
+# working directory on a login node (inside tmux/screen), or as its own small job:
+#   snakemake --profile profiles/slurm [--configfile config/config.yaml my.yaml]
+# Account and partition are not written here: the plugin takes the resources
+# slurm_account / slurm_partition, which `make study-slurm` passes from the environment
+# variables SBATCH_ACCOUNT / SBATCH_PARTITION when they are set (the ones sbatch itself
+# reads); without them it guesses the user's default account and uses the default partition.
+# The workflow profile (profiles/default: greedy scheduler, rerun-incomplete) applies as well.
+executor: slurm
+# Submissions in flight at once (each one is a group of jobs, below).
+jobs: 100
+# A preempted or failed job is resubmitted up to twice before the run stops.
+retries: 2
+# Shared file systems are slow to show a file written on another node.
+latency-wait: 60
+# Each rule's threads, mem_mb and runtime (minutes) become the job's --cpus-per-task, --mem
+# and --time (workflow/rules/*.smk). Short jobs are bundled into fewer, longer submissions
+# (job groups apply only to cluster execution): the plugin polls job status with a growing
+# back-off (about 10 s more after each poll where nothing finished), and each submission
+# waits in the queue and starts Python on its own. A group's connected pieces are its
+# components: group-components puts that many into one submission. The full study
+# (1,215 jobs) makes 37 submissions: 7 of babbling (84 jobs, 12 each), 28 of runs (20 runs'
+# learn and backward jobs each), 1 for the audit (4 cases and the table) and 1 for the
+# tables, statistics, figures and summary.
+groups:
+  babble: babbling
+  scaling_babble: babbling
+  audit_case: audit
+  audit: audit
+  learn: run
+  backward: run
+  forward_table: report
+  backward_table: report
+  anova: report
+  figures: report
+  summary: report
+group-components:
+  babbling: 12
+  run: 20
+# A submission's resources are those of the jobs in it that can run at once, capped by this:
+# at most 4 cores (4 jobs at a time, 6 GB for 4 learn jobs) per submission, so 20 runs take
+# about two minutes in one job of --cpus-per-task=4.
+cores: 4
