@@ -90,10 +90,16 @@ log "SLURM run: $(( $(date +%s) - t0 )) s"
 mapfile -t ids < <(grep -oE "SLURM jobid [0-9]+|external jobid '?[0-9]+" \
     "$DIR/snakemake_slurm.log" | grep -oE "[0-9]+$" | sort -un)
 [ ${#ids[@]} -gt 0 ] || { log "no SLURM job ids in Snakemake's log"; exit 1; }
+ctld_log=$DIR/slurmctld.log
 for id in "${ids[@]}"; do
-    info=$(scontrol show job "$id" 2>&1) || { log "job $id unknown to SLURM: $info"; exit 1; }
-    grep -q "JobState=COMPLETED" <<<"$info" || { log "job $id: $info"; exit 1; }
-    grep -q "BatchHost=localhost" <<<"$info" || { log "job $id not on localhost: $info"; exit 1; }
+    if info=$(scontrol show job "$id" 2>/dev/null); then
+        grep -q "JobState=COMPLETED" <<<"$info" || { log "job $id: $info"; exit 1; }
+        grep -q "BatchHost=localhost" <<<"$info" || { log "job $id not on localhost: $info"; exit 1; }
+    else  # forgotten by slurmctld MinJobAge (300 s) after it ended: its log still has it
+        grep -q "sched: Allocate JobId=$id NodeList=localhost" "$ctld_log" \
+            && grep -q "_job_complete: JobId=$id WEXITSTATUS 0" "$ctld_log" \
+            || { log "job $id: no allocation on localhost or no clean exit in $ctld_log"; exit 1; }
+    fi
 done
 log "${#ids[@]} SLURM jobs, all COMPLETED on localhost: ${ids[*]}"
 echo "${#ids[@]}" > "$DIR/n_submissions"
