@@ -71,6 +71,11 @@ cases:
   floor: {fixed: false, floor: true,  load_density: null}
   light: {fixed: false, floor: true,  load_density: 1000}
   heavy: {fixed: false, floor: true,  load_density: 2000}
+  # Injured bodies (issue 14; run by config/injury.yaml, not by the default study): the floor
+  # case with the right-back hip muscle (act_rb_1) at 30 % of its force, or cut (0: no force
+  # and no tendon stiffness left, the tendon carries nothing).
+  weak:  {fixed: false, floor: true,  load_density: null, injury: {leg: rb, muscle: 1, fraction: 0.3}}
+  cut:   {fixed: false, floor: true,  load_density: null, injury: {leg: rb, muscle: 1, fraction: 0.0}}
 
 # Tasks (STUDY.md section 3, corrected): the authors' final task box (their results
 # cur4_xmlVer11_TD_V4, from which the paper's figures and its 4-degree headline come), both

@@ -1,14 +1,14 @@
 """The body: one parametric description of the tendon-driven quadruped, built per case.
 
 Every number comes from the config's ``body`` section (``settings.BodySettings``); a case only
-sets the root (fixed in ``air``, free in the sagittal plane plus roll on the floor), the floor
-and the load on the back. The MJCF is generated in the style of MuJoCo Menagerie and
-dm_control: named default classes for each kind of element, one builder for the two leg
-segments, one naming convention (``{leg}_{part}``: ``rb_thigh``, ``rb_hip``, ``rb_site3``,
-``rb_side1``, ``rb_tendon0``, ``rb_muscle0``, ``rb_touch``). It is compiled once without
-muscles to sweep the tendon lengths over the joint ranges, and again with each muscle's
-``lengthrange`` set from that sweep (MuJoCo's own length-range search does not converge on
-this design).
+sets the root (fixed in ``air``, free in the sagittal plane plus roll on the floor), the floor,
+the load on the back and, optionally, one injured muscle (weakened, or cut). The MJCF is
+generated in the style of MuJoCo Menagerie and dm_control: named default classes for each kind
+of element, one builder for the two leg segments, one naming convention (``{leg}_{part}``:
+``rb_thigh``, ``rb_hip``, ``rb_site3``, ``rb_side1``, ``rb_tendon0``, ``rb_muscle0``,
+``rb_touch``). It is compiled once without muscles to sweep the tendon lengths over the joint
+ranges, and again with each muscle's ``lengthrange`` set from that sweep (MuJoCo's own length-
+range search does not converge on this design).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import mujoco
 import numpy as np
 
 from g2p.layout import LEGS, MUSCLES_PER_LEG, N_JOINTS, N_LEGS
-from g2p.settings import BodySettings, Case, Settings
+from g2p.settings import BodySettings, Case, Injury, Settings
 
 # Legs: name -> (sign of x of the hip, sign of y of the hip). Right is -y, back is -x.
 _LEG_SIGNS = {"rb": (-1, -1), "rf": (1, -1), "lb": (-1, 1), "lf": (1, 1)}
@@ -159,8 +159,20 @@ def _segment(parent: ET.Element, leg: str, part: str, pos, joint_range, damping,
     return seg
 
 
+def _force_fraction(injury: Injury | None, leg: str, muscle: int) -> float:
+    """Fraction of its healthy force a muscle has left in a case (1 unless it is injured)."""
+    if injury is None or (injury.leg, injury.muscle) != (leg, muscle):
+        return 1.0
+    return injury.fraction
+
+
+def _is_cut(injury: Injury | None, leg: str, muscle: int) -> bool:
+    """A cut tendon carries nothing: no muscle force and no stiffness of its own."""
+    return _force_fraction(injury, leg, muscle) == 0.0
+
+
 def _leg(torso: ET.Element, tendons: ET.Element, sensors: ET.Element, body: BodySettings,
-         leg: str) -> None:
+         leg: str, injury: Injury | None = None) -> None:
     """One leg: torso sites, thigh and shin segments, its three tendons and its touch sensor."""
     g = body.leg
     sx, sy = _LEG_SIGNS[leg]
@@ -177,7 +189,8 @@ def _leg(torso: ET.Element, tendons: ET.Element, sensors: ET.Element, body: Body
              len(g.thigh_sidesites), g.shin_sites, n_torso + n_thigh, rgba="0.9 0.6 0.6 1",
              foot_touch=g.touch_size)
     for k, path in enumerate(g.tendon_paths):
-        sp = _sub(tendons, "spatial", name=f"{leg}_tendon{k}")
+        sp = _sub(tendons, "spatial", name=f"{leg}_tendon{k}",
+                  **({"stiffness": "0"} if _is_cut(injury, leg, k) else {}))
         for el in path:
             if el.startswith("S"):
                 _sub(sp, "site", site=f"{leg}_site{el[1:]}")
@@ -190,6 +203,9 @@ def _leg(torso: ET.Element, tendons: ET.Element, sensors: ET.Element, body: Body
 def build_mjcf(body: BodySettings, case: Case, lengthranges: np.ndarray | None = None,
                torso_height: float | None = None) -> str:
     """MJCF text of the quadruped for one case.
+
+    An injured case (``case.injury``) has one muscle at ``fraction`` of the config's force;
+    at 0 (a cut) its tendon's stiffness is 0 as well.
 
     Without ``lengthranges`` the muscles are left out (used to sweep the tendon lengths);
     ``torso_height`` overrides the config's (the floor cases start with the feet on the floor).
@@ -225,14 +241,18 @@ def build_mjcf(body: BodySettings, case: Case, lengthranges: np.ndarray | None =
     tendons = _sub(root, "tendon")
     sensors = _sub(root, "sensor")
     for leg in LEGS:
-        _leg(t, tendons, sensors, body, leg)
+        _leg(t, tendons, sensors, body, leg, case.injury)
 
     if lengthranges is not None:
         mus = body.muscle
         act = _sub(root, "actuator")
         for idx, (leg, k) in enumerate((n, k) for n in LEGS for k in range(MUSCLES_PER_LEG)):
+            # An injury scales the muscle's peak force F0: active and passive force alike
+            # (MuJoCo's muscle scales both by F0); the geometry and length range are the
+            # healthy ones, so the activation the map sends still means the same stretch.
+            force = mus.force * _force_fraction(case.injury, leg, k)
             _sub(act, "muscle", name=f"{leg}_muscle{k}", tendon=f"{leg}_tendon{k}",
-                 gear=mus.gear, force=mus.force, ctrllimited="true", ctrlrange="0 1",
+                 gear=mus.gear, force=force, ctrllimited="true", ctrlrange="0 1",
                  lengthrange=lengthranges[idx] * mus.gear, range=mus.operating_range,
                  timeconst=mus.timeconst, vmax=mus.vmax)
     return ET.tostring(root, encoding="unicode")

@@ -6,7 +6,7 @@ rule audit_case:
         row=results("audit/cases/{case}.parquet"),
         postures=results("audit/cases/{case}_postures.parquet"),
     params:
-        cfg=lambda w: sections("body", "cases", "babble", "task", "audit"),
+        cfg=lambda w: {**sections("body", "babble", "task", "audit"), "cases": case_subset([w.case])},
     log:
         logs("audit/{case}.log"),
     threads: 1
