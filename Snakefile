@@ -12,6 +12,7 @@ include: "workflow/rules/learn.smk"
 include: "workflow/rules/backward.smk"
 include: "workflow/rules/tables.smk"
 include: "workflow/rules/report.smk"
+include: "workflow/rules/injury.smk"
 
 
 rule all:
@@ -22,4 +23,5 @@ rule all:
         results("figures"),
         results("summary.md"),
         results("audit/body.parquet"),
+        INJURY_TARGETS,
     default_target: True

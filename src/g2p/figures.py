@@ -25,7 +25,6 @@ from g2p.stats import (
     RAD_TO_DEG,
     Comparison,
     as_comparison,
-    curriculum_cases,
     level_frames,
     ordered_cases,
     star_labels,
@@ -94,13 +93,14 @@ def forward_figure(
     data = _levels_frame(forward, comp, task, curriculum)
     if data.is_empty():
         raise ValueError(f"{comp.name}: a level has no forward data for {task}/{curriculum}")
-    cases = [c for c in curriculum_cases(forward, task, curriculum) if c in set(data["case"])]
+    # one panel per stage (a case a curriculum repeats gets a panel each time)
+    stages = data.select("stage", "case").unique().sort("stage").rows()
     hue_order = [comp.level_a.label, comp.level_b.label]
-    fig = _new_figure(3.0 * len(cases) + 1.0, 3.4)
-    axes = fig.subplots(1, len(cases), sharey=True, squeeze=False)[0]
-    for i, (ax, case) in enumerate(zip(axes, cases, strict=True)):
+    fig = _new_figure(3.0 * len(stages) + 1.0, 3.4)
+    axes = fig.subplots(1, len(stages), sharey=True, squeeze=False)[0]
+    for i, (ax, (stage, case)) in enumerate(zip(axes, stages, strict=True)):
         sns.lineplot(
-            data=data.filter(pl.col("case") == case).to_pandas(),
+            data=data.filter(pl.col("stage") == stage).to_pandas(),
             x="refinement",
             y="rmse_deg",
             hue="level",
@@ -237,4 +237,66 @@ def audit_figure(postures: pl.DataFrame, task_box: Cyclical, path: Path) -> Figu
     axes[0].legend(loc="lower left", fontsize=7, markerscale=2)
     path = Path(path)
     save_figure(fig, path.with_suffix(""))
+    return fig
+
+
+def injury_forward_figure(forward: pl.DataFrame, task: str, curricula: tuple[str, str],
+                          onset: int, path_stem: str | Path) -> Figure:
+    """Forward curves of the injury curriculum and its control, one panel per configuration:
+    every attempt in curriculum order (median over seeds, interquartile band), stage borders,
+    and the injury's onset marked (issue 14).
+    """
+    df = forward.filter((pl.col("task") == task) & pl.col("curriculum").is_in(list(curricula)))
+    if df.is_empty():
+        raise ValueError(f"no forward rows of {list(curricula)} for task {task!r}")
+    df = df.with_columns(
+        configuration=pl.format("fb{}-tac{}-{}", pl.col("feedback").cast(pl.Int8),
+                                pl.col("tactile").cast(pl.Int8), pl.col("ann")),
+        rmse_deg=pl.col("rmse_rad") * RAD_TO_DEG)
+    # attempt index along the curriculum: stages in order, refinements within a stage
+    steps = df.select("stage", "refinement").unique().sort("stage", "refinement").with_row_index(
+        "attempt")
+    df = df.join(steps, on=["stage", "refinement"])
+    stats = (df.group_by("curriculum", "configuration", "attempt", "stage")
+             .agg(pl.col("rmse_deg").median().alias("median"),
+                  pl.col("rmse_deg").quantile(0.25).alias("q1"),
+                  pl.col("rmse_deg").quantile(0.75).alias("q3"))
+             .sort("curriculum", "configuration", "attempt"))
+    confs = sorted(stats["configuration"].unique())
+    ncol = min(len(confs), 5)
+    nrow = -(-len(confs) // ncol)
+    fig = _new_figure(3.2 * ncol + 0.5, 2.8 * nrow + 0.6)
+    axes = fig.subplots(nrow, ncol, sharex=True, sharey=True, squeeze=False).ravel()
+    colours = dict(zip(curricula, sns.color_palette("colorblind", 2), strict=True))
+    first = steps.group_by("stage").agg(pl.col("attempt").min()).sort("stage")
+    starts = dict(first.iter_rows())
+    labels = {s: c for s, c in df.filter(pl.col("curriculum") == curricula[0])
+              .select("stage", "case").unique().iter_rows()}
+    for ax, conf in zip(axes, confs, strict=False):
+        for cur in curricula:
+            g = stats.filter((pl.col("curriculum") == cur) & (pl.col("configuration") == conf))
+            for _, part in g.group_by("stage", maintain_order=True):  # no line across stages
+                ax.plot(part["attempt"], part["median"], marker=".", color=colours[cur],
+                        label=cur if part["stage"][0] == 0 else None)
+                ax.fill_between(part["attempt"], part["q1"], part["q3"], color=colours[cur],
+                                alpha=0.2, linewidth=0)
+        for stage, x in starts.items():
+            if stage == onset:
+                ax.axvline(x - 0.5, color="crimson", linestyle="--", linewidth=1.2)
+            elif stage > 0:
+                ax.axvline(x - 0.5, color="0.6", linewidth=0.6)
+            ax.text(x, 1.0, labels.get(stage, ""), transform=ax.get_xaxis_transform(),
+                    fontsize=7, va="bottom")
+        ax.set_title(conf, fontsize=9, pad=12)
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    for ax in axes[len(confs):]:
+        ax.set_visible(False)
+    for ax in axes[::ncol]:
+        ax.set_ylabel(Y_LABEL)
+    for ax in axes[-ncol:]:
+        ax.set_xlabel("attempt (stage by stage)")
+    axes[0].legend(fontsize=7, loc="upper right")
+    fig.suptitle(f"{task}: forward learning through injury (dashed: onset, stage {onset}); "
+                 "median over seeds, interquartile band")
+    save_figure(fig, path_stem)
     return fig

@@ -60,17 +60,19 @@ def _labels(curriculum: str, task: str, conf: Configuration, seed: int) -> dict:
 
 # --- babbling ---------------------------------------------------------------------------------
 
-def babble_job(cfg: Mapping, case: str, seed: int, out: str | Path) -> None:
+def babble_job(cfg: Mapping, case: str, seed: int, out: str | Path, repeat: int = 0) -> None:
+    """A case's babbling; ``repeat`` > 0: that of its repeat-th repetition in a curriculum."""
     from g2p.body import load_case
     from g2p.learn import babble
     from g2p.trial import write_trial
 
     s = settings.from_config(cfg)
     t0 = time.perf_counter()
-    trial = babble(s, load_case(s, case), seed)
-    write_trial(trial, out, _meta(cfg, seed, stage="babble", case=case))
-    log.info("babbling %s seed %d: %d steps in %.2f s", case, seed, len(trial),
-             time.perf_counter() - t0)
+    trial = babble(s, load_case(s, case), seed, *settings.repeat_stream(repeat))
+    extra = {"repeat": repeat} if repeat else {}
+    write_trial(trial, out, _meta(cfg, seed, stage="babble", case=case, **extra))
+    log.info("babbling %s seed %d: %d steps in %.2f s", settings.stage_key(case, repeat), seed,
+             len(trial), time.perf_counter() - t0)
 
 
 def scaling_babble_job(cfg: Mapping, curriculum: str, seed: int, out: str | Path) -> None:
@@ -88,8 +90,10 @@ def scaling_babble_job(cfg: Mapping, curriculum: str, seed: int, out: str | Path
 def learn_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed: int,
               scaling: str | Path, babblings: list[str | Path], out_forward: str | Path,
               out_model: str | Path, out_affine: str | Path, out_stages: str | Path) -> None:
-    """One run: ``learn.run_curriculum`` on the babblings read from the inputs; each stage's
-    checkpoint, trials and forward errors written as the stage ends."""
+    """One run: ``learn.run_curriculum`` on the babblings read from the inputs (one per
+    stage, in order); each stage's checkpoint, exported map (with the least-squares reference
+    on the data so far: the stage's own backward test needs no torch), trials and forward
+    errors written as the stage ends."""
     import torch
 
     from g2p import inverse_map as im
@@ -108,13 +112,18 @@ def learn_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed
     labels = _labels(curriculum, task, conf, seed)
     meta = _meta(cfg, seed, curriculum=curriculum, task=task, configuration=configuration)
     scale = learn.input_scale(read_trial(scaling))
-    trials = {c: read_trial(p) for c, p in zip(cases, babblings, strict=True)}
+    keys = [settings.stage_key(c, k) for c, k in zip(cases, settings.repeats(cases),
+                                                      strict=True)]
+    trials = {k: read_trial(p) for k, p in zip(keys, babblings, strict=True)}
     stages = Path(out_stages)
 
-    def write_stage(stage: int, case: str, attempts: list, model: im.InverseMap) -> None:
-        sdir = stages / f"stage{stage}-{case}"
+    def write_stage(stage: int, case: str, attempts: list, model: im.InverseMap,
+                    reference: tuple) -> None:
+        sdir = stages / stage_dir(stage, case)
         smeta = {**meta, "stage": stage, "case": case}
         im.save_checkpoint(model, sdir / "model.pt", {**labels, "stage": stage, "case": case})
+        save_affine(sdir / "affine.npz", *im.to_affine(model), *reference,
+                    {**meta, **labels, "stage": stage, "case": case})
         io.write_parquet(attempts_frame(attempts), sdir / "trials.parquet", smeta)
         io.write_parquet(forward_frame(attempts, labels), sdir / "forward.parquet", smeta)
         log.info("stage %d %s: rmse %s", stage, case, [round(a.rmse_rad, 4) for a in attempts])
@@ -129,26 +138,58 @@ def learn_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed
              r.timing.sim_s, r.timing.train_s)
 
 
+def stage_dir(stage: int, case: str) -> str:
+    """Folder of one stage's outputs under a run's ``stages/``."""
+    return f"stage{stage}-{case}"
+
+
 def backward_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed: int,
-                 affine: str | Path, out_errors: str | Path, out_trials: str | Path) -> None:
-    """The frozen final map, and the least-squares reference, on every case's backward test."""
+                 affine: str | Path, out_errors: str | Path, out_trials: str | Path,
+                 stage: int | None = None) -> None:
+    """A frozen map, and its least-squares reference, on the backward test of every case of
+    the curriculum (``Settings.backward_cases``).
+
+    ``affine`` is the run's final map, or with ``stage`` the map exported at the end of that
+    stage (its rows then carry ``stage`` and the stage's ``stage_case``).
+    """
     from g2p.body import load_case
     from g2p.controller import load_affine
     from g2p.perform import backward
-    from g2p.tables import attempts_frame, backward_frame
+    from g2p.tables import attempts_frame, backward_frame, stage_backward_frame
 
     s = settings.from_config(cfg)
     conf = Configuration.parse(configuration)
     labels = _labels(curriculum, task, conf, seed)
-    bodies = [load_case(s, c.name) for c in s.curriculum(curriculum)]
-    attempts = backward(s, bodies, *load_affine(affine, labels), conf, task, seed)
-    reference = backward(s, bodies, *load_affine(affine, labels, reference=True), conf, task,
+    expect = labels if stage is None else {**labels, "stage": stage}
+    bodies = [load_case(s, c.name) for c in s.backward_cases(curriculum)]
+    attempts = backward(s, bodies, *load_affine(affine, expect), conf, task, seed)
+    reference = backward(s, bodies, *load_affine(affine, expect, reference=True), conf, task,
                          seed, diverged_as_nan=True)
-    meta = _meta(cfg, seed, curriculum=curriculum, task=task, configuration=configuration)
+    meta = _meta(cfg, seed, curriculum=curriculum, task=task, configuration=configuration,
+                 **({} if stage is None else {"stage": stage}))
+    errors = backward_frame(attempts, reference, labels)
+    if stage is not None:
+        errors = stage_backward_frame(errors, stage, s.curricula[curriculum][stage])
     io.write_parquet(attempts_frame(attempts), out_trials, meta)
-    io.write_parquet(backward_frame(attempts, reference, labels), out_errors, meta)
-    log.info("backward: %s", {a.case: round(a.rmse_rad, 4) for a in attempts})
+    io.write_parquet(errors, out_errors, meta)
+    log.info("backward%s: %s", "" if stage is None else f" of stage {stage}",
+             {a.case: round(a.rmse_rad, 4) for a in attempts})
     log.info("least-squares reference: %s", {a.case: round(a.rmse_rad, 4) for a in reference})
+
+
+def stage_backward_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed: int,
+                       stage: int, stages: str | Path, out_errors: str | Path,
+                       out_trials: str | Path) -> None:
+    """The backward test of the map a run had at the end of ``stage`` (same targets as the
+    final map's test: they depend only on seed and case)."""
+    s = settings.from_config(cfg)
+    order = s.curricula[curriculum]
+    if not 0 <= stage < len(order):
+        raise ValueError(f"curriculum {curriculum!r} has stages 0..{len(order) - 1}, not "
+                         f"{stage}")
+    affine = Path(stages) / stage_dir(stage, order[stage]) / "affine.npz"
+    backward_job(cfg, curriculum, task, configuration, seed, affine, out_errors, out_trials,
+                 stage=stage)
 
 
 # --- tables, statistics, figures ----------------------------------------------------------------
@@ -195,9 +236,9 @@ def audit_case_job(cfg: Mapping, case: str, out_row: str | Path, out_postures: s
     s = settings.from_config(cfg)
     row, q_hold, q_babble = audit.audit_case(load_case(s, case), s.audit, s.babble,
                                              s.task.cyclical, s.body.torso.half_size[2],
-                                             s.audit.seed)
+                                             s.audit.seed, s.case(case).injury)
     meta = _meta(cfg, s.audit.seed, stage="audit", case=case)
-    io.write_parquet(pl.DataFrame([row.as_dict()]), out_row, meta)
+    io.write_parquet(pl.DataFrame([row.as_dict()], schema=audit.AUDIT_SCHEMA), out_row, meta)
     post = pl.concat([
         pl.DataFrame(q_hold, schema=list(Q_COLS), orient="row").with_columns(
             source=pl.lit("hold")),
@@ -218,3 +259,51 @@ def audit_job(cfg: Mapping, rows: list[str | Path], postures: list[str | Path],
     audit_figure(pl.concat([io.read_parquet(p) for p in postures]), s.task.cyclical,
                  Path(out_figure))
     log.info("audit table:\n%s", table)
+
+
+# --- the injury study (issue 14) ------------------------------------------------------------------
+
+def _injury_design(cfg: Mapping):
+    from g2p.injury import design
+
+    s = settings.from_config(cfg)
+    return design(s.injury, s.curricula, s.cases)
+
+
+def injury_tables_job(cfg: Mapping, forward: str | Path, backward: str | Path,
+                      stage_backward: str | Path, out_recovery: str | Path,
+                      out_recovery_summary: str | Path, out_equivalence: str | Path,
+                      out_healthy: str | Path) -> None:
+    """Recovery per run and its median, the equivalence tests, the healthy-body comparison."""
+    from g2p import injury
+
+    d = _injury_design(cfg)
+    fwd = io.read_parquet(forward)
+    meta = io.provenance(config_hash(dict(cfg)), None, source=io.read_meta(forward)["config_hash"])
+    rec = injury.recovery(fwd, d)
+    io.write_parquet(rec, out_recovery, meta)
+    io.write_parquet(injury.recovery_summary(rec), out_recovery_summary, meta)
+    io.write_parquet(injury.equivalence(fwd, d), out_equivalence, meta)
+    io.write_parquet(injury.healthy_body(io.read_parquet(stage_backward),
+                                         io.read_parquet(backward), d), out_healthy, meta)
+    log.info("injury tables: %d runs x stages", rec.height)
+
+
+def injury_figures_job(cfg: Mapping, forward: str | Path, tasks: list[str],
+                       out_stems: list[str | Path]) -> None:
+    from g2p.figures import injury_forward_figure
+
+    d = _injury_design(cfg)
+    fwd = io.read_parquet(forward)
+    for task, stem in zip(tasks, out_stems, strict=True):
+        injury_forward_figure(fwd, task, (d.curriculum, d.control), d.onset, stem)
+
+
+def injury_summary_job(cfg: Mapping, recovery_summary: str | Path, equivalence: str | Path,
+                       healthy: str | Path, out: str | Path, meta: dict) -> None:
+    from g2p.injury import summary_markdown
+
+    d = _injury_design(cfg)
+    io.write_text(out, summary_markdown(io.read_parquet(recovery_summary),
+                                        io.read_parquet(equivalence), io.read_parquet(healthy),
+                                        d, meta))

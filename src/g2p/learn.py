@@ -10,6 +10,7 @@ Every random draw comes from ``config.rng(seed, purpose...)``: the babbling of a
 only on (seed, case), so every configuration, task and curriculum sees the same babbling; the
 p2p targets depend on (seed, case) for the forward attempts and on (seed, 'backward', case)
 for the backward test; the net's initial weights on (seed, curriculum, task, configuration).
+A case a curriculum repeats gets, at its k-th repeat, streams of its own (key 'repeat', k).
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ from g2p.body import Body, load_case
 from g2p.config import Configuration, rng
 from g2p.layout import N_MUSCLES
 from g2p.perform import Attempt, DivergedError, attempt, backward, score, task_trajectory
-from g2p.settings import Ann, Settings
+from g2p.settings import Ann, Settings, repeat_stream, repeats, stage_key
 from g2p.sim import SimulationError, Trial, run_open_loop
 
 
@@ -76,8 +77,11 @@ def samples(trial: Trial) -> tuple[np.ndarray, np.ndarray]:
     return X, trial.act.astype(np.float32)
 
 
-def babble(settings: Settings, body: Body, seed: int, *stream: str) -> Trial:
-    """60 s (config) of motor babbling on ``body`` from the stream (seed, 'babble', case)."""
+def babble(settings: Settings, body: Body, seed: int, *stream: str | int) -> Trial:
+    """60 s (config) of motor babbling on ``body`` from the stream (seed, 'babble', case).
+
+    ``stream`` extends the key: the scaling babbling, a repeated stage (``repeat_stream``).
+    """
     bc = settings.babble
     acts = babble_activations(n_steps(bc.duration_s, body.dt), N_MUSCLES, body.dt,
                               bc.switch_rate_hz, rng(seed, "babble", body.case, *stream),
@@ -114,10 +118,15 @@ def net_seed(seed: int, curriculum: str, task: str, conf: Configuration) -> int:
 
 def learn_case(settings: Settings, body: Body, model: im.InverseMap, data: Dataset,
                conf: Configuration, task: str, stage: int, seed: int, babbling: Trial,
-               timing: Timing) -> list[Attempt]:
-    """One case of the curriculum: refinement 0 (if stage > 0), babble + train, refinements."""
+               timing: Timing, repeat: int = 0) -> list[Attempt]:
+    """One case of the curriculum: refinement 0 (if stage > 0), babble + train, refinements.
+
+    ``repeat``: how often this case came before in the curriculum (its own streams).
+    """
     case = body.case
-    target = task_trajectory(settings.task[task], case, seed, backward=False, dt=body.dt)
+    more = repeat_stream(repeat)
+    target = task_trajectory(settings.task[task], case, seed, backward=False, dt=body.dt,
+                             stream=more)
     ann, n_refine = settings.ann, settings.learn.refinements
     params = train_params(ann)
     attempts: list[Attempt] = []
@@ -136,7 +145,7 @@ def learn_case(settings: Settings, body: Body, model: im.InverseMap, data: Datas
     def train(epochs: int, tag: int) -> None:
         t0 = time.perf_counter()
         im.train_rows(model, data.rows, epochs, params,
-                      seed=int(rng(seed, "train", case, tag).integers(2**31)))
+                      seed=int(rng(seed, "train", case, tag, *more).integers(2**31)))
         timing.train_s += time.perf_counter() - t0
 
     if stage > 0:
@@ -179,8 +188,10 @@ def new_model(settings: Settings, conf: Configuration, scale: np.ndarray, seed: 
                          net_seed(seed, curriculum, task, conf))
 
 
-#: Called after each stage of a curriculum with (stage, case, its attempts, the model).
-StageCallback = Callable[[int, str, list[Attempt], im.InverseMap], None]
+#: Called after each stage of a curriculum with (stage, case, its attempts, the model, the
+#: least-squares reference map on the data so far).
+StageCallback = Callable[[int, str, list[Attempt], im.InverseMap,
+                          tuple[np.ndarray, np.ndarray]], None]
 
 
 def run_curriculum(settings: Settings, curriculum: str, task: str, conf: Configuration,
@@ -189,34 +200,37 @@ def run_curriculum(settings: Settings, curriculum: str, task: str, conf: Configu
                    backward_test: bool = True) -> CurriculumResult:
     """One run: every case of the curriculum in order, then (optionally) the backward test.
 
-    The pipeline passes the babblings and the input scale it read from its inputs, writes
-    each stage from ``on_stage`` and leaves the backward test to its own job; library use,
-    the tests and the benchmark let it babble and test in process.
+    The pipeline passes the babblings (keyed by ``settings.stage_key``) and the input scale
+    it read from its inputs, writes each stage from ``on_stage`` and leaves the backward test
+    to its own job; library use, the tests and the benchmark let it babble and test in
+    process. The backward test covers ``settings.backward_cases(curriculum)``.
     """
     timing = Timing()
     bodies = [load_case(settings, c.name) for c in settings.curriculum(curriculum)]
+    reps = repeats([b.case for b in bodies])
     t0 = time.perf_counter()
     if scale is None:
         scale = input_scale(scaling_babble(settings, curriculum, seed))
     babblings = dict(babblings or {})
-    for b in bodies:
-        if b.case not in babblings:
-            babblings[b.case] = babble(settings, b, seed)
+    for b, k in zip(bodies, reps, strict=True):
+        if stage_key(b.case, k) not in babblings:
+            babblings[stage_key(b.case, k)] = babble(settings, b, seed, *repeat_stream(k))
     timing.sim_s += time.perf_counter() - t0
     model = new_model(settings, conf, scale, seed, curriculum, task)
     data = Dataset()
     forward: list[Attempt] = []
-    for stage, body in enumerate(bodies):
+    for stage, (body, k) in enumerate(zip(bodies, reps, strict=True)):
         attempts = learn_case(settings, body, model, data, conf, task, stage, seed,
-                              babblings[body.case], timing)
+                              babblings[stage_key(body.case, k)], timing, repeat=k)
         forward += attempts
         if on_stage is not None:
-            on_stage(stage, body.case, attempts, model)
+            on_stage(stage, body.case, attempts, model, reference_map(model, data))
     ref = reference_map(model, data)
     back, ref_back = [], []
     if backward_test:
         t0 = time.perf_counter()
-        back = backward(settings, bodies, *im.to_affine(model), conf, task, seed)
-        ref_back = backward(settings, bodies, *ref, conf, task, seed, diverged_as_nan=True)
+        tested = [load_case(settings, c.name) for c in settings.backward_cases(curriculum)]
+        back = backward(settings, tested, *im.to_affine(model), conf, task, seed)
+        ref_back = backward(settings, tested, *ref, conf, task, seed, diverged_as_nan=True)
         timing.sim_s += time.perf_counter() - t0
     return CurriculumResult(forward, model, timing, ref, back, ref_back)

@@ -41,10 +41,14 @@ class Attempt:
     target: Desired
 
 
-def task_trajectory(task: Task, case: str, seed: int, backward: bool, dt: float) -> Desired:
-    """The task in ``case``: p2p targets from (seed, case), or (seed, 'backward', case)."""
-    stream = ("p2p", "backward", case) if backward else ("p2p", case)
-    return desired(task, dt, rng(seed, *stream))
+def task_trajectory(task: Task, case: str, seed: int, backward: bool, dt: float,
+                    stream: tuple[str | int, ...] = ()) -> Desired:
+    """The task in ``case``: p2p targets from (seed, case), or (seed, 'backward', case).
+
+    ``stream`` extends the key (a repeated stage's ``settings.repeat_stream``).
+    """
+    key = ("p2p", "backward", case) if backward else ("p2p", case)
+    return desired(task, dt, rng(seed, *key, *stream))
 
 
 def attempt(body: Body, W: np.ndarray, b: np.ndarray, conf: Configuration, feedback: Feedback,

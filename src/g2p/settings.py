@@ -18,7 +18,7 @@ from __future__ import annotations
 import dataclasses
 import types
 import typing
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Union, get_args, get_origin, get_type_hints
@@ -136,6 +136,23 @@ class BodySettings:
 
 
 @dataclass(frozen=True)
+class Injury:
+    """One injured muscle: ``fraction`` of its healthy force is left (0: the tendon is cut).
+
+    ``leg`` is a layout leg name, ``muscle`` the muscle's index within that leg (from 0), so
+    ``{leg: rb, muscle: 1}`` is the muscle behind ``act_rb_1``.
+    """
+
+    leg: str
+    muscle: int
+    fraction: float
+
+    @property
+    def cut(self) -> bool:
+        return self.fraction == 0.0
+
+
+@dataclass(frozen=True)
 class Case:
     """One environment: what a case can set (a new case is a config entry, not code)."""
 
@@ -143,6 +160,7 @@ class Case:
     fixed: bool
     floor: bool
     load_density: float | None
+    injury: Injury | None = None
 
 
 # --- tasks, babbling, learning ------------------------------------------------------------------
@@ -241,6 +259,18 @@ class Audit:
 
 
 @dataclass(frozen=True)
+class InjuryStudy:
+    """The injury analysis (``injury:``, config/injury.yaml): which curriculum is injured,
+    which is its control, the recovery tolerance and the tests' margin and level."""
+
+    curriculum: str
+    control: str
+    tolerance: float
+    margin: float
+    alpha: float
+
+
+@dataclass(frozen=True)
 class Paper:
     authors_median_deg: Mapping[str, Mapping[str, float]] | None
 
@@ -281,6 +311,7 @@ class Settings:
     study: Study
     audit: Audit
     paper: Paper
+    injury: InjuryStudy  # optional in the config: absent, it is a missing section
     raw: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     def case(self, name: str) -> Case:
@@ -292,6 +323,40 @@ class Settings:
         if name not in self.curricula:
             raise ConfigError(f"unknown curriculum {name!r}; allowed: {sorted(self.curricula)}")
         return tuple(self.case(c) for c in self.curricula[name])
+
+    def backward_cases(self, name: str) -> tuple[Case, ...]:
+        """The cases a curriculum's backward test covers: its own, each once, in order.
+
+        Not every case of the config: a case no curriculum of the study names (the injured
+        bodies in the default config) never enters the study's backward tests.
+        """
+        return tuple(dict.fromkeys(self.curriculum(name)))
+
+
+def repeats(cases: Sequence[str]) -> tuple[int, ...]:
+    """For each stage of a curriculum, how often its case came before (0 the first time).
+
+    A repeated case (the injury control's floor, floor, floor) is a new stage of the same
+    body: its babbling, p2p targets and training shuffles get streams of their own
+    (``repeat_stream``), so it gathers new data; a first occurrence keeps the streams it has
+    always had.
+    """
+    seen: dict[str, int] = {}
+    out = []
+    for c in cases:
+        out.append(seen.get(c, 0))
+        seen[c] = out[-1] + 1
+    return tuple(out)
+
+
+def repeat_stream(repeat: int) -> tuple[str | int, ...]:
+    """The extra random-stream key of a repeated stage (none for a first occurrence)."""
+    return () if repeat == 0 else ("repeat", repeat)
+
+
+def stage_key(case: str, repeat: int) -> str:
+    """Name of a stage's babbling: the case, or ``floor/repeat1`` for its second occurrence."""
+    return case if repeat == 0 else f"{case}/repeat{repeat}"
 
 
 # --- parsing ---------------------------------------------------------------------------------

@@ -153,10 +153,12 @@ def curriculum_cases(forward: pl.DataFrame, task: str, curriculum: str) -> list[
 def final_forward(forward: pl.DataFrame) -> pl.DataFrame:
     """Per configuration, seed and case, the row with that case's highest refinement.
 
-    This is the error at the end of a case's forward learning ('forward_final').
+    This is the error at the end of a case's forward learning ('forward_final'). A case a
+    curriculum repeats (the injury control's floor) counts at its last stage.
     """
     keys = [*CONFIG_COLS, "seed", "case"]
-    return forward.filter(pl.col("refinement") == pl.col("refinement").max().over(keys))
+    last = forward.filter(pl.col("stage") == pl.col("stage").max().over(keys))
+    return last.filter(pl.col("refinement") == pl.col("refinement").max().over(keys))
 
 
 def stars(p: float) -> str:

@@ -34,6 +34,12 @@ BACKWARD_SCHEMA: dict[str, pl.DataType] = {
     "lsq_rmse_rad": pl.Float64(), "lsq_rmse_rel": pl.Float64(),
 }
 
+#: The backward test of a stage's checkpoint: the backward columns plus the stage it ended
+#: (``stage``, from 0, and that stage's case ``stage_case``).
+STAGE_BACKWARD_SCHEMA: dict[str, pl.DataType] = {
+    **BACKWARD_SCHEMA, "stage": pl.Int64(), "stage_case": pl.String(),
+}
+
 
 def forward_frame(attempts: Sequence[Attempt], labels: dict) -> pl.DataFrame:
     """The forward-learning rows of one run (``labels``: the run's RUN_SCHEMA values)."""
@@ -51,6 +57,13 @@ def backward_frame(attempts: Sequence[Attempt], reference: Sequence[Attempt],
              "lsq_rmse_rad": r.rmse_rad, "lsq_rmse_rel": r.rmse_rel}
             for a, r in zip(attempts, reference, strict=True)]
     return pl.DataFrame(rows, schema=BACKWARD_SCHEMA)
+
+
+def stage_backward_frame(backward: pl.DataFrame, stage: int, case: str) -> pl.DataFrame:
+    """Backward rows of a stage's checkpoint, labelled with that stage (and its case)."""
+    return backward.with_columns(stage=pl.lit(stage, pl.Int64()),
+                                 stage_case=pl.lit(case, pl.String())).select(
+        list(STAGE_BACKWARD_SCHEMA))
 
 
 def attempts_frame(attempts: Sequence[Attempt]) -> pl.DataFrame:

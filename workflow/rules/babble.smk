@@ -1,5 +1,6 @@
-# Motor babbling: per case and seed (shared by every configuration, task and curriculum),
-# and the scaling babbling that measures the input spreads, per curriculum and seed.
+# Motor babbling: per case and seed (shared by every configuration, task and curriculum), a
+# case's repetitions in a curriculum (babble_repeat: streams of their own), and the scaling
+# babbling that measures the input spreads, per curriculum and seed.
 
 
 rule babble:
@@ -17,6 +18,25 @@ rule babble:
         runtime=5,
     script:
         "../scripts/babble.py"
+
+
+rule babble_repeat:
+    output:
+        results("babble/{case}/repeat{repeat}/seed{seed}.parquet"),
+    params:
+        cfg=lambda w: sections("body", "cases", "babble"),
+    log:
+        logs("babble/{case}/repeat{repeat}/seed{seed}.log"),
+    wildcard_constraints:
+        repeat=r"[1-9]\d*",
+    threads: 1
+    conda:
+        "../envs/g2p.yaml"
+    resources:
+        mem_mb=500,
+        runtime=5,
+    script:
+        "../scripts/babble_repeat.py"
 
 
 rule scaling_babble:

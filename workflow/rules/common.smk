@@ -6,7 +6,7 @@ from snakemake.utils import min_version
 
 import g2p.config as g2pcfg
 from g2p.config import ANNS
-from g2p.settings import TASKS
+from g2p.settings import TASKS, repeats, stage_key
 
 min_version("9.0")
 
@@ -20,6 +20,10 @@ CURRICULA = config["study"]["curricula"]
 TASKS = config["study"]["tasks"]
 CONFIGURATIONS = [c.name for c in g2pcfg.configurations(config)]
 CASES = sorted({c for cur in CURRICULA for c in config["curricula"][cur]})
+# The cases the study runs, in the config's order (and the scaling case): what a job sees of
+# `cases:`, so that a case outside the study (the default config's injured bodies, run by
+# config/injury.yaml) changes none of the study's jobs.
+STUDY_CASES = [c for c in config["cases"] if c in {*CASES, config["learn"]["scaling_case"]}]
 ROOT = config["results_root"]
 RUN = os.path.join(ROOT, "runs", "{curriculum}", "{task}", "{configuration}", "seed{seed}")
 
@@ -42,9 +46,18 @@ def logs(path):
     return os.path.join(ROOT, "logs", path)
 
 
+def case_subset(names):
+    """The `cases:` entries of `names`, in the config's order."""
+    return {c: spec for c, spec in config["cases"].items() if c in names}
+
+
 def sections(*names, curriculum=None):
-    """The config subset a job depends on: its params, so a change reruns only its dependants."""
+    """The config subset a job depends on: its params, so a change reruns only its dependants.
+
+    `cases` holds only the study's cases (STUDY_CASES)."""
     out = {n: config[n] for n in names}
+    if "cases" in out:
+        out["cases"] = case_subset(STUDY_CASES)
     if curriculum is not None:
         out["curricula"] = {curriculum: config["curricula"][curriculum]}
     return out
@@ -59,3 +72,12 @@ def run_paths(name):
         configuration=CONFIGURATIONS,
         seed=SEEDS,
     )
+
+
+def stage_babblings(curriculum, seed):
+    """The babbling of every stage of a curriculum, in order (a repeated case: its own)."""
+    order = config["curricula"][curriculum]
+    return [
+        results(f"babble/{stage_key(c, k)}/seed{seed}.parquet")
+        for c, k in zip(order, repeats(order))
+    ]

@@ -5,11 +5,7 @@
 rule learn:
     input:
         scaling=results("scaling/{curriculum}/seed{seed}.parquet"),
-        babble=lambda w: expand(
-            results("babble/{case}/seed{seed}.parquet"),
-            case=config["curricula"][w.curriculum],
-            seed=w.seed,
-        ),
+        babble=lambda w: stage_babblings(w.curriculum, w.seed),
     output:
         forward=f"{RUN}/forward.parquet",
         model=f"{RUN}/model.pt",

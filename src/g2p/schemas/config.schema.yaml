@@ -152,6 +152,17 @@ properties:
           fixed: {type: boolean}
           floor: {type: boolean}
           load_density: {oneOf: [{type: "null"}, {$ref: "#/$defs/pos"}]}
+          injury:
+            description: >-
+              one injured muscle: leg (layout name), muscle (index in the leg, from 0), fraction
+              of its healthy force left (0: cut, the tendon carries nothing)
+            type: object
+            additionalProperties: false
+            required: [leg, muscle, fraction]
+            properties:
+              leg: {enum: [rb, rf, lb, lf]}
+              muscle: {type: integer, minimum: 0, maximum: 2}
+              fraction: {type: number, minimum: 0, maximum: 1}
   task:
     type: object
     additionalProperties: false
@@ -225,7 +236,6 @@ properties:
     additionalProperties:
       type: array
       minItems: 1
-      uniqueItems: true
       items: {$ref: "#/$defs/case_name"}
   study:
     type: object
@@ -255,6 +265,17 @@ properties:
       grid: {$ref: "#/$defs/posint"}
       limit_margin: {$ref: "#/$defs/nonneg"}
       seed: {$ref: "#/$defs/nonnegint"}
+  injury:
+    description: the injury study's analysis (config/injury.yaml; the default study has none)
+    type: object
+    additionalProperties: false
+    required: [curriculum, control, tolerance, margin, alpha]
+    properties:
+      curriculum: {type: string}
+      control: {type: string}
+      tolerance: {type: number, exclusiveMinimum: 0}
+      margin: {type: number, exclusiveMinimum: 0}
+      alpha: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
   paper:
     type: object
     additionalProperties: false

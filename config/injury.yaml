@@ -1,0 +1,18 @@
+# The injury study (issue 14): lifelong learning through injury. After air and the floor, the
+# right-back hip muscle (act_rb_1) weakens to 30 % of its force (case `weak`), then its tendon
+# is cut (`cut`); the control walks the same number of stages on the healthy floor. Both
+# curricula, both tasks, every configuration of the default study, 14 seeds. Run with
+#   snakemake --cores 2 --configfile config/config.yaml config/injury.yaml
+results_root: results/injury                    # its own folder, beside the default study
+seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13]
+curricula:
+  injury: [air, floor, weak, cut]
+  injury_control: [air, floor, floor, floor]    # the same stages, no injury
+study:
+  curricula: [injury, injury_control]           # tasks and configurations: the default's
+injury:
+  curriculum: injury
+  control: injury_control
+  tolerance: 0.1     # recovered: an attempt within 10 % of the seed's last floor attempt
+  margin: 0.1        # equivalence (TOST) and non-inferiority margin: a ratio of 1.1
+  alpha: 0.05

@@ -1,0 +1,376 @@
+"""Lifelong learning through injury (issue 14): recovery, equivalence, the healthy body.
+
+The injury curriculum (air -> floor -> weak -> cut) changes the body itself; its control
+(air -> floor -> floor -> floor) has the same stages and no injury. Everything here is computed
+from the result tables (forward errors, backward tests of the final map and of the last healthy
+stage's checkpoint), as plain functions over polars frames:
+
+- recovery: per run and post-onset stage, the refinement at which the error is back within
+  ``tolerance`` of that run's last attempt in the last healthy stage (censored when never),
+  and the median over seeds (Kaplan-Meier: the first refinement by which half have recovered);
+- equivalence: the last attempt of each post-onset stage against the last healthy attempt,
+  paired by seed, two one-sided t tests on the log ratio with bounds +-log(1 + margin): G2P
+  "recovers" when the injured body's final error is shown to be within 10 % of the healthy one,
+  not when a difference merely fails to be significant;
+- the healthy body: the backward test of the last healthy stage's checkpoint against the final
+  map's, on the same targets and the healthy cases, paired by seed; non-inferiority (one-sided,
+  bound log(1 + margin)): "relearning does not harm the healthy body" holds where the final
+  map is shown to be at most 10 % worse. The control curriculum gets the same tests, so a
+  verdict can be told apart from what further stages on a healthy body do anyway.
+
+No simulator, no torch: the job starts fast.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+import polars as pl
+from scipy import stats as sps
+
+from g2p.config import ConfigError
+from g2p.settings import Case, InjuryStudy
+
+#: Columns naming one configuration within a task and curriculum.
+RUN_KEYS: tuple[str, ...] = ("curriculum", "task", "feedback", "tactile", "ann")
+RAD_TO_DEG = 180.0 / math.pi
+
+
+@dataclass(frozen=True)
+class Design:
+    """The injury study's layout, read off the config: which stages are injured, which not.
+
+    ``baseline_stage`` is the last stage before the first injured one (the healthy floor
+    stage): its last attempt is every recovery's reference and its checkpoint is
+    backward-tested against the final map. ``healthy_cases`` are the backward test's cases
+    without an injury.
+    """
+
+    curriculum: str
+    control: str
+    onset: int
+    baseline_stage: int
+    baseline_case: str
+    stages: tuple[str, ...]  # the injury curriculum's cases, stage by stage
+    control_stages: tuple[str, ...]
+    healthy_cases: tuple[str, ...]
+    tolerance: float
+    margin: float
+    alpha: float
+
+    @property
+    def post_onset(self) -> tuple[int, ...]:
+        return tuple(range(self.onset, len(self.stages)))
+
+
+def design(study: InjuryStudy, curricula: Mapping[str, tuple[str, ...]],
+           cases: Mapping[str, Case]) -> Design:
+    """The layout of the injury study named by the config's ``injury`` section.
+
+    Raises ConfigError naming the key when the curricula cannot be compared: no injured stage,
+    an injury at the first stage (no healthy reference), a control of another length, or a
+    control with an injury.
+    """
+    for key in ("curriculum", "control"):
+        if getattr(study, key) not in curricula:
+            raise ConfigError(f"config key 'injury.{key}': {getattr(study, key)!r} is not a "
+                              f"curriculum; allowed: {sorted(curricula)}")
+    order, control = curricula[study.curriculum], curricula[study.control]
+    injured = [i for i, c in enumerate(order) if cases[c].injury is not None]
+    if not injured:
+        raise ConfigError(f"config key 'injury.curriculum': {study.curriculum!r} has no injured "
+                          "case (a case with 'injury')")
+    onset = injured[0]
+    if onset == 0:
+        raise ConfigError(f"config key 'injury.curriculum': {study.curriculum!r} starts injured; "
+                          "allowed: a curriculum with a healthy stage before the injury")
+    if len(control) != len(order):
+        raise ConfigError(f"config key 'injury.control': {study.control!r} has {len(control)} "
+                          f"stages, the injury curriculum {len(order)}; allowed: the same number")
+    if any(cases[c].injury is not None for c in control):
+        raise ConfigError(f"config key 'injury.control': {study.control!r} names an injured "
+                          "case; allowed: healthy cases only")
+    tested = dict.fromkeys(order)
+    return Design(curriculum=study.curriculum, control=study.control, onset=onset,
+                  baseline_stage=onset - 1, baseline_case=order[onset - 1], stages=tuple(order),
+                  control_stages=tuple(control),
+                  healthy_cases=tuple(c for c in tested if cases[c].injury is None),
+                  tolerance=study.tolerance, margin=study.margin, alpha=study.alpha)
+
+
+# --- recovery -------------------------------------------------------------------------------------
+
+def _run_cols() -> list[str]:
+    return [*RUN_KEYS, "seed"]
+
+
+def last_attempts(forward: pl.DataFrame) -> pl.DataFrame:
+    """Per run and stage: the case and the error of the stage's last attempt."""
+    return (forward.sort("refinement").group_by([*_run_cols(), "stage"], maintain_order=True)
+            .agg(pl.col("case").last(), pl.col("rmse_rad").last(),
+                 pl.col("refinement").max().alias("last_refinement")))
+
+
+def _baseline(forward: pl.DataFrame, d: Design) -> pl.DataFrame:
+    """Per run: the error of the last attempt in the baseline (last healthy) stage."""
+    return (last_attempts(forward).filter(pl.col("stage") == d.baseline_stage)
+            .select(*_run_cols(), pl.col("rmse_rad").alias("baseline_rmse_rad")))
+
+
+def _studied(forward: pl.DataFrame, d: Design) -> pl.DataFrame:
+    return forward.filter(pl.col("curriculum").is_in([d.curriculum, d.control]))
+
+
+RECOVERY_SCHEMA: dict[str, pl.DataType] = {
+    "curriculum": pl.String(), "task": pl.String(), "feedback": pl.Boolean(),
+    "tactile": pl.Boolean(), "ann": pl.String(), "seed": pl.Int64(), "stage": pl.Int64(),
+    "case": pl.String(), "baseline_rmse_rad": pl.Float64(), "threshold_rad": pl.Float64(),
+    "recovered": pl.Boolean(), "refinements": pl.Int64(), "censored_at": pl.Int64(),
+}
+
+
+def recovery(forward: pl.DataFrame, d: Design) -> pl.DataFrame:
+    """Per run and post-onset stage (both curricula): the first refinement whose error is at
+    most ``(1 + tolerance)`` times the run's baseline error.
+
+    Refinement 0 is the map before the stage's babbling (the body has just changed), 1 right
+    after it. ``refinements`` is null and ``recovered`` false where no attempt of the stage
+    got there (censored at the stage's last refinement, ``censored_at``).
+    """
+    fwd = _studied(forward, d).join(_baseline(forward, d), on=_run_cols(), how="inner")
+    fwd = fwd.filter(pl.col("stage") >= d.onset).with_columns(
+        threshold_rad=pl.col("baseline_rmse_rad") * (1.0 + d.tolerance))
+    out = (fwd.sort("refinement").group_by([*_run_cols(), "stage"], maintain_order=True)
+           .agg(pl.col("case").first(), pl.col("baseline_rmse_rad").first(),
+                pl.col("threshold_rad").first(),
+                pl.col("refinement").filter(pl.col("rmse_rad") <= pl.col("threshold_rad"))
+                .min().alias("refinements"),
+                pl.col("refinement").max().alias("censored_at"))
+           .with_columns(recovered=pl.col("refinements").is_not_null()))
+    return out.select(list(RECOVERY_SCHEMA)).cast(RECOVERY_SCHEMA).sort([*_run_cols(), "stage"])
+
+
+def km_median(times: np.ndarray, recovered: np.ndarray) -> float | None:
+    """Kaplan-Meier median time to recovery: the first time by which the estimated fraction
+    not yet recovered is at most one half; None when it never is (too many censored).
+
+    ``times`` is the recovery time, or the censoring time where ``recovered`` is false.
+    """
+    times, recovered = np.asarray(times, float), np.asarray(recovered, bool)
+    surv = 1.0
+    for t in np.unique(times[recovered]):
+        at_risk = np.sum(times >= t)
+        events = np.sum((times == t) & recovered)
+        surv *= 1.0 - events / at_risk
+        if surv <= 0.5:
+            return float(t)
+    return None
+
+
+RECOVERY_SUMMARY_SCHEMA: dict[str, pl.DataType] = {
+    "curriculum": pl.String(), "task": pl.String(), "feedback": pl.Boolean(),
+    "tactile": pl.Boolean(), "ann": pl.String(), "stage": pl.Int64(), "case": pl.String(),
+    "n": pl.Int64(), "n_recovered": pl.Int64(), "median_refinements": pl.Float64(),
+    "max_refinement": pl.Int64(),
+}
+
+
+def recovery_summary(rec: pl.DataFrame) -> pl.DataFrame:
+    """Per configuration and post-onset stage: seeds, seeds recovered, median refinements
+    (Kaplan-Meier over seeds; null: fewer than half recovered within the stage)."""
+    rows = []
+    for key, g in rec.group_by([*RUN_KEYS, "stage", "case"], maintain_order=True):
+        times = np.where(g["recovered"].to_numpy(), g["refinements"].fill_null(0).to_numpy(),
+                         g["censored_at"].to_numpy())
+        rows.append({**dict(zip([*RUN_KEYS, "stage", "case"], key, strict=True)),
+                     "n": g.height, "n_recovered": int(g["recovered"].sum()),
+                     "median_refinements": km_median(times, g["recovered"].to_numpy()),
+                     "max_refinement": int(g["censored_at"].max())})
+    return pl.DataFrame(rows, schema=RECOVERY_SUMMARY_SCHEMA).sort([*RUN_KEYS, "stage"])
+
+
+# --- paired tests on log ratios ----------------------------------------------------------------
+
+@dataclass(frozen=True)
+class PairedRatio:
+    """A paired comparison of errors ``x`` against references ``y`` on the log scale.
+
+    ``ratio`` is the geometric mean of x / y with its 90 % confidence interval (the interval
+    a 5 % TOST uses); ``p_lower`` / ``p_upper`` test ratio <= 1 / (1 + margin) and
+    ratio >= 1 + margin; ``p_tost`` is the larger (equivalence); ``p_diff`` the two-sided
+    paired t test of no difference.
+    """
+
+    n: int
+    ratio: float
+    ci_low: float
+    ci_high: float
+    p_lower: float
+    p_upper: float
+    p_diff: float
+
+    @property
+    def p_tost(self) -> float:
+        return max(self.p_lower, self.p_upper)
+
+
+def paired_ratio(x: np.ndarray, y: np.ndarray, margin: float) -> PairedRatio:
+    """Paired t tests on log(x / y) with bounds +-log(1 + margin) (NaN pairs dropped).
+
+    With fewer than two pairs, or no spread, the p-values are NaN: nothing can be shown.
+    """
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    ok = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
+    dlog = np.log(x[ok]) - np.log(y[ok])
+    n = int(dlog.size)
+    nan = float("nan")
+    if n == 0:
+        return PairedRatio(0, nan, nan, nan, nan, nan, nan)
+    mean = float(dlog.mean())
+    sd = float(dlog.std(ddof=1)) if n > 1 else nan
+    if not (n > 1 and sd > 0):
+        return PairedRatio(n, math.exp(mean), nan, nan, nan, nan, nan)
+    se, df, bound = sd / math.sqrt(n), n - 1, math.log1p(margin)
+    half = float(sps.t.ppf(0.95, df)) * se
+    return PairedRatio(
+        n=n, ratio=math.exp(mean), ci_low=math.exp(mean - half), ci_high=math.exp(mean + half),
+        p_lower=float(sps.t.sf((mean + bound) / se, df)),
+        p_upper=float(sps.t.cdf((mean - bound) / se, df)),
+        p_diff=float(2 * sps.t.sf(abs(mean) / se, df)))
+
+
+EQUIVALENCE_SCHEMA: dict[str, pl.DataType] = {
+    "curriculum": pl.String(), "task": pl.String(), "feedback": pl.Boolean(),
+    "tactile": pl.Boolean(), "ann": pl.String(), "stage": pl.Int64(), "case": pl.String(),
+    "n": pl.Int64(), "baseline_mean_deg": pl.Float64(), "mean_deg": pl.Float64(),
+    "ratio": pl.Float64(), "ci_low": pl.Float64(), "ci_high": pl.Float64(),
+    "p_lower": pl.Float64(), "p_upper": pl.Float64(), "p_tost": pl.Float64(),
+    "p_diff": pl.Float64(), "equivalent": pl.Boolean(),
+}
+
+
+def equivalence(forward: pl.DataFrame, d: Design) -> pl.DataFrame:
+    """Per configuration and post-onset stage (both curricula): the last attempt against the
+    run's last baseline attempt, paired by seed; ``equivalent`` where p_tost <= alpha."""
+    last = last_attempts(_studied(forward, d)).join(_baseline(forward, d), on=_run_cols())
+    rows = []
+    for key, g in last.filter(pl.col("stage") >= d.onset).group_by(
+            [*RUN_KEYS, "stage", "case"], maintain_order=True):
+        r = paired_ratio(g["rmse_rad"].to_numpy(), g["baseline_rmse_rad"].to_numpy(), d.margin)
+        rows.append({**dict(zip([*RUN_KEYS, "stage", "case"], key, strict=True)), "n": r.n,
+                     "baseline_mean_deg": float(g["baseline_rmse_rad"].mean()) * RAD_TO_DEG,
+                     "mean_deg": float(g["rmse_rad"].mean()) * RAD_TO_DEG, "ratio": r.ratio,
+                     "ci_low": r.ci_low, "ci_high": r.ci_high, "p_lower": r.p_lower,
+                     "p_upper": r.p_upper, "p_tost": r.p_tost, "p_diff": r.p_diff,
+                     "equivalent": bool(r.p_tost <= d.alpha)})
+    return pl.DataFrame(rows, schema=EQUIVALENCE_SCHEMA).sort([*RUN_KEYS, "stage"])
+
+
+HEALTHY_SCHEMA: dict[str, pl.DataType] = {
+    "curriculum": pl.String(), "task": pl.String(), "feedback": pl.Boolean(),
+    "tactile": pl.Boolean(), "ann": pl.String(), "case": pl.String(), "n": pl.Int64(),
+    "stage_mean_deg": pl.Float64(), "final_mean_deg": pl.Float64(), "ratio": pl.Float64(),
+    "ci_low": pl.Float64(), "ci_high": pl.Float64(), "p_noninferior": pl.Float64(),
+    "p_diff": pl.Float64(), "not_harmed": pl.Boolean(),
+}
+
+
+def healthy_body(stage_backward: pl.DataFrame, backward: pl.DataFrame, d: Design) -> pl.DataFrame:
+    """The final map's backward error on each healthy case against that of the baseline
+    stage's checkpoint (same targets), paired by seed, in both curricula.
+
+    ``ratio`` is final / stage (geometric mean); ``not_harmed`` where the one-sided test of
+    ratio >= 1 + margin rejects at alpha (non-inferiority; ``p_noninferior``).
+    """
+    cols = [*_run_cols(), "case"]
+    stage = (stage_backward.filter(pl.col("stage") == d.baseline_stage)
+             .select(*cols, pl.col("rmse_rad").alias("stage_rmse_rad")))
+    both = (backward.filter(pl.col("curriculum").is_in([d.curriculum, d.control])
+                            & pl.col("case").is_in(list(d.healthy_cases)))
+            .select(*cols, "rmse_rad").join(stage, on=cols))
+    rows = []
+    for key, g in both.group_by([*RUN_KEYS, "case"], maintain_order=True):
+        r = paired_ratio(g["rmse_rad"].to_numpy(), g["stage_rmse_rad"].to_numpy(), d.margin)
+        rows.append({**dict(zip([*RUN_KEYS, "case"], key, strict=True)), "n": r.n,
+                     "stage_mean_deg": float(g["stage_rmse_rad"].mean()) * RAD_TO_DEG,
+                     "final_mean_deg": float(g["rmse_rad"].mean()) * RAD_TO_DEG,
+                     "ratio": r.ratio, "ci_low": r.ci_low, "ci_high": r.ci_high,
+                     "p_noninferior": r.p_upper, "p_diff": r.p_diff,
+                     "not_harmed": bool(r.p_upper <= d.alpha)})
+    return pl.DataFrame(rows, schema=HEALTHY_SCHEMA).sort([*RUN_KEYS, "case"])
+
+
+# --- the written verdicts -------------------------------------------------------------------------
+
+def _config_name(row: Mapping[str, object]) -> str:
+    return f"fb{int(bool(row['feedback']))}-tac{int(bool(row['tactile']))}-{row['ann']}"
+
+
+def _f(x: float | None, digits: int = 2) -> str:
+    return "n/a" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
+
+
+def _p(x: float | None) -> str:
+    return "n/a" if x is None or math.isnan(x) else (f"{x:.2g}" if x >= 1e-4 else f"{x:.1e}")
+
+
+def summary_markdown(rec_summary: pl.DataFrame, equiv: pl.DataFrame, healthy: pl.DataFrame,
+                     d: Design, meta: Mapping[str, object]) -> str:
+    """The injury study's tables and its two verdicts, as Markdown, from the tables."""
+    pct = f"{d.margin:.0%}"
+    lines = ["# Lifelong learning through injury", "",
+             *(f"- {k}: {v}" for k, v in meta.items()), "",
+             f"Curriculum `{d.curriculum}`: {' -> '.join(d.stages)}; control `{d.control}`: "
+             f"{' -> '.join(d.control_stages)}. Injury onset at stage {d.onset}; the reference "
+             f"is each seed's last attempt in stage {d.baseline_stage} ({d.baseline_case}).", "",
+             "## Recovery", "",
+             f"Refinements until the error is back within {d.tolerance:.0%} of the seed's last "
+             f"{d.baseline_case} attempt (0: before the stage's babbling; median over seeds, "
+             "Kaplan-Meier; `>k`: fewer than half of the seeds recovered within the stage's k "
+             "refinements).", "",
+             "| curriculum | task | configuration | stage | case | recovered | median |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    for r in rec_summary.iter_rows(named=True):
+        med = (f"{r['median_refinements']:.0f}" if r["median_refinements"] is not None
+               else f">{r['max_refinement']}")
+        lines.append(f"| {r['curriculum']} | {r['task']} | {_config_name(r)} | {r['stage']} | "
+                     f"{r['case']} | {r['n_recovered']}/{r['n']} | {med} |")
+    lines += ["", f"## G2P recovers from injury (TOST, margin {pct}, alpha {d.alpha})", "",
+              f"Last attempt of each stage from the onset on against the seed's last "
+              f"{d.baseline_case} attempt, paired by seed: ratio = geometric mean of the "
+              "errors' ratio, with its 90 % interval; equivalent where both one-sided tests "
+              f"reject a ratio outside [1/{1 + d.margin:g}, {1 + d.margin:g}].", "",
+              "| curriculum | task | configuration | stage | case | n | reference (deg) | "
+              "last (deg) | ratio [90 % CI] | p TOST | verdict |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in equiv.iter_rows(named=True):
+        lines.append(
+            f"| {r['curriculum']} | {r['task']} | {_config_name(r)} | {r['stage']} | "
+            f"{r['case']} | {r['n']} | {_f(r['baseline_mean_deg'])} | {_f(r['mean_deg'])} | "
+            f"{_f(r['ratio'], 3)} [{_f(r['ci_low'], 3)}, {_f(r['ci_high'], 3)}] | "
+            f"{_p(r['p_tost'])} | {'equivalent' if r['equivalent'] else 'not shown'} |")
+    inj = equiv.filter(pl.col("curriculum") == d.curriculum)
+    lines += ["", f"**Verdict**: equivalence within {pct} shown in {int(inj['equivalent'].sum())}"
+              f" of {inj.height} injured cells (configuration x task x injured stage) of "
+              f"`{d.curriculum}`.", "",
+              f"## Relearning does not harm the healthy body (non-inferiority, margin {pct})", "",
+              f"Backward test of the final map against the stage-{d.baseline_stage} checkpoint "
+              f"({d.baseline_case}), same targets, on the healthy cases "
+              f"{', '.join(d.healthy_cases)}, paired by seed: ratio = final / checkpoint.", "",
+              "| curriculum | task | configuration | case | n | checkpoint (deg) | final (deg) | "
+              "ratio [90 % CI] | p non-inferior | verdict |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in healthy.iter_rows(named=True):
+        lines.append(
+            f"| {r['curriculum']} | {r['task']} | {_config_name(r)} | {r['case']} | {r['n']} | "
+            f"{_f(r['stage_mean_deg'])} | {_f(r['final_mean_deg'])} | {_f(r['ratio'], 3)} "
+            f"[{_f(r['ci_low'], 3)}, {_f(r['ci_high'], 3)}] | {_p(r['p_noninferior'])} | "
+            f"{'not harmed' if r['not_harmed'] else 'not shown'} |")
+    for cur in (d.curriculum, d.control):
+        h = healthy.filter(pl.col("curriculum") == cur)
+        lines.append(f"\n**Verdict ({cur})**: not harmed (final at most {pct} worse) shown in "
+                     f"{int(h['not_harmed'].sum())} of {h.height} cells.")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,108 @@
+# The injury study (issue 14, config/injury.yaml): the backward test of the last healthy stage's
+# checkpoint, and the recovery, equivalence and healthy-body tables, figures and summary.
+# Defined only when the config has an `injury:` section (the default study has none).
+
+if "injury" in config:
+    from g2p import injury as g2p_injury
+    from g2p import settings as g2p_settings
+
+    _s = g2p_settings.from_config({k: config[k] for k in ("injury", "curricula", "cases")})
+    INJURY = g2p_injury.design(_s.injury, _s.curricula, _s.cases)
+    INJURY_CURRICULA = [INJURY.curriculum, INJURY.control]
+    INJURY_TARGETS = [
+        results("injury/recovery.parquet"),
+        results("injury/equivalence.parquet"),
+        results("injury/healthy.parquet"),
+        results("injury/summary.md"),
+        *expand(results("injury/forward_{task}.png"), task=TASKS),
+    ]
+
+    rule stage_backward_table:
+        input:
+            expand(
+                os.path.join(RUN, f"backward_stage{INJURY.baseline_stage}.parquet"),
+                curriculum=INJURY_CURRICULA,
+                task=TASKS,
+                configuration=CONFIGURATIONS,
+                seed=SEEDS,
+            ),
+        output:
+            results("tables/stage_backward.parquet"),
+        log:
+            logs("tables/stage_backward.log"),
+        threads: 1
+        conda:
+            "../envs/g2p.yaml"
+        resources:
+            mem_mb=1000,
+            runtime=5,
+        script:
+            "../scripts/concat_tables.py"
+
+    rule injury_tables:
+        input:
+            forward=results("tables/forward.parquet"),
+            backward=results("tables/backward.parquet"),
+            stage_backward=results("tables/stage_backward.parquet"),
+        output:
+            recovery=results("injury/recovery.parquet"),
+            recovery_summary=results("injury/recovery_summary.parquet"),
+            equivalence=results("injury/equivalence.parquet"),
+            healthy=results("injury/healthy.parquet"),
+        params:
+            cfg=lambda w: sections("cases", "curricula", "injury"),
+        log:
+            logs("injury/tables.log"),
+        threads: 1
+        conda:
+            "../envs/g2p.yaml"
+        resources:
+            mem_mb=1000,
+            runtime=5,
+        script:
+            "../scripts/injury_tables.py"
+
+    rule injury_figures:
+        input:
+            forward=results("tables/forward.parquet"),
+        output:
+            png=expand(results("injury/forward_{task}.png"), task=TASKS),
+            svg=expand(results("injury/forward_{task}.svg"), task=TASKS),
+        params:
+            cfg=lambda w: sections("cases", "curricula", "injury"),
+            tasks=TASKS,
+        log:
+            logs("injury/figures.log"),
+        threads: 1
+        conda:
+            "../envs/g2p.yaml"
+        resources:
+            mem_mb=1500,
+            runtime=10,
+        script:
+            "../scripts/injury_figures.py"
+
+    rule injury_summary:
+        input:
+            recovery_summary=results("injury/recovery_summary.parquet"),
+            equivalence=results("injury/equivalence.parquet"),
+            healthy=results("injury/healthy.parquet"),
+        output:
+            results("injury/summary.md"),
+        params:
+            cfg=lambda w: sections("cases", "curricula", "injury"),
+            command="snakemake --cores 2 --configfile "
+            + " ".join(dict.fromkeys(os.path.relpath(f) for f in workflow.configfiles)),
+        log:
+            logs("injury/summary.log"),
+        threads: 1
+        conda:
+            "../envs/g2p.yaml"
+        resources:
+            mem_mb=500,
+            runtime=5,
+        script:
+            "../scripts/injury_summary.py"
+
+else:
+    INJURY_TARGETS = []

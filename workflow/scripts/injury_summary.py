@@ -1,0 +1,11 @@
+import datetime
+
+from g2p.io import git_commit
+from g2p.jobs import injury_summary_job, job_log
+
+i = snakemake.input
+with job_log(snakemake.log[0]):
+    injury_summary_job(snakemake.params.cfg, i.recovery_summary, i.equivalence, i.healthy,
+                       snakemake.output[0], {"date": datetime.date.today().isoformat(),
+                                             "command": snakemake.params.command,
+                                             "commit": git_commit()})
