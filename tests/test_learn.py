@@ -162,3 +162,32 @@ def test_open_loop_attempt_equals_the_closed_loop(short_cfg, case):
     for name in ("time", "q", "dq", "ddq", "touch", "act", "torso_z"):
         np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name), err_msg=name)
     assert fast.act.max() == 1.0 and fast.act.min() == 0.0
+
+
+def test_a_repeated_case_is_a_new_stage_with_its_own_streams(cfg, best_run):
+    """The injury control walks floor, floor: the repeat babbles and aims anew, while the
+    first occurrence keeps its streams (a run without the repeat is its prefix, bitwise)."""
+    c = _short(cfg)
+    c["curricula"] = {"short": ["air", "floor"], "again": ["air", "floor", "floor"]}
+    s = settings_mod.from_config(c)
+    conf = Configuration(feedback=True, tactile=True, ann="multi")
+    stages = []
+    r = learn.run_curriculum(s, "again", "p2p", conf, seed=3,
+                             on_stage=lambda k, case, att, m, ref: stages.append((k, case, ref)))
+    prefix = learn.run_curriculum(s, "short", "p2p", conf, seed=3, backward_test=False)
+    n = len(prefix.forward)
+    assert [(a.stage, a.case, a.refinement, a.rmse_rad) for a in r.forward[:n]] == [
+        (a.stage, a.case, a.refinement, a.rmse_rad) for a in prefix.forward]
+    again = [a for a in r.forward if a.stage == 2]
+    assert [a.refinement for a in again] == [0, 1, 2] and {a.case for a in again} == {"floor"}
+    first = [a for a in r.forward if a.stage == 1]
+    assert not np.array_equal(again[0].target.q, first[0].target.q)  # new p2p targets
+    body = load_case(s, "floor")
+    b0, b1 = learn.babble(s, body, 3), learn.babble(s, body, 3, "repeat", 1)
+    assert not np.array_equal(b0.act, b1.act)
+    # the backward test covers each case once; every stage reported its reference map
+    assert [a.case for a in r.backward] == ["air", "floor"]
+    assert [(k, case) for k, case, _ in stages] == [(0, "air"), (1, "floor"), (2, "floor")]
+    W, bias = stages[-1][2]
+    np.testing.assert_array_equal(W, r.reference_map[0])
+    np.testing.assert_array_equal(bias, r.reference_map[1])

@@ -520,3 +520,78 @@ def test_snakemake_lint_is_clean(tmp_path):
     out = proc.stdout + proc.stderr
     assert proc.returncode == 0, _describe(proc)
     assert "Lints for" not in out, f"snakemake --lint reports lints:\n{out}"
+
+
+# --- 8. cases outside the study change none of its jobs (issue 14) -------------------------------
+
+def test_a_case_outside_the_study_reruns_only_its_audit(tiny_ref, tmp_path):
+    """Adding a case no curriculum of the study names (as the default config's weak and cut)
+    lists only that case's audit: every learning, backward and table job is untouched."""
+    work = copy_run(tiny_ref, tmp_path / "extra_case")
+    extra = work / "config" / "test_extra_case.yaml"
+    extra.write_text("cases:\n  moon: {fixed: false, floor: true, load_density: 500,"
+                     " injury: {leg: lf, muscle: 0, fraction: 0.5}}\n")
+    proc = smk(work, "-n", *TINY, "config/test_extra_case.yaml")
+    jobs = dry_run_jobs(proc.stdout + proc.stderr)
+    assert sorted(r for r, _ in jobs) == ["all", "audit", "audit_case"], jobs
+    assert [w for r, w in jobs if r == "audit_case"] == [{"case": "moon"}]
+
+
+# --- 9. the injury study end to end (issue 14) ---------------------------------------------------
+
+INJURY_TINY = ("--configfile", "config/config.yaml", "config/injury.yaml",
+               "config/injury_tiny.yaml")
+
+
+@pytest.fixture(scope="module")
+def injury_run(tmp_path_factory) -> Path:
+    work = copy_workflow(tmp_path_factory.mktemp("injury_tiny"))
+    smk(work, *CORES, *INJURY_TINY, timeout=QUICK_TIMEOUT)
+    return work
+
+
+def test_injury_tiny_end_to_end(injury_run):
+    work = injury_run
+    grid = study_grid(work, "config/config.yaml", "config/injury.yaml", "config/injury_tiny.yaml")
+    root = work / grid["root"]
+    n_seeds = len(grid["seeds"])
+    fwd = pl.read_parquet(root / "tables" / "forward.parquet")
+    stages = {c: fwd.filter(pl.col("curriculum") == c).select("stage", "case").unique()
+              .sort("stage").rows() for c in ("injury", "injury_control")}
+    assert stages["injury"] == [(0, "air"), (1, "floor"), (2, "weak"), (3, "cut")]
+    assert stages["injury_control"] == [(0, "air"), (1, "floor"), (2, "floor"), (3, "floor")]
+    # the control's repeats babble anew: their own files, other data than the first floor
+    first = pl.read_parquet(root / "babble" / "floor" / "seed0.parquet")
+    again = pl.read_parquet(root / "babble" / "floor" / "repeat1" / "seed0.parquet")
+    assert first.shape == again.shape and not first.equals(again)
+    # every stage exported its map; the floor stage's was backward-tested on the same cases
+    for *_, rdir in run_dirs(work, grid):
+        assert len(list((rdir / "stages").glob("stage*-*/affine.npz"))) == 4
+        final = pl.read_parquet(rdir / "backward.parquet")
+        stage = pl.read_parquet(rdir / "backward_stage1.parquet")
+        assert stage["case"].to_list() == final["case"].to_list()
+        assert set(stage["stage"]) == {1} and set(stage["stage_case"]) == {"floor"}
+    sb = pl.read_parquet(root / "tables" / "stage_backward.parquet")
+    assert sorted(set(sb.filter(pl.col("curriculum") == "injury")["case"])) == [
+        "air", "cut", "floor", "weak"]
+    assert sorted(set(sb.filter(pl.col("curriculum") == "injury_control")["case"])) == [
+        "air", "floor"]
+    inj = root / "injury"
+    rec = pl.read_parquet(inj / "recovery.parquet")
+    assert rec.height == 2 * 2 * n_seeds  # curricula x post-onset stages x seeds
+    assert rec.filter(pl.col("recovered"))["refinements"].null_count() == 0
+    eq = pl.read_parquet(inj / "equivalence.parquet")
+    assert eq.height == 2 * 2 and set(eq["n"]) == {n_seeds}
+    assert eq["ratio"].is_finite().all()
+    healthy = pl.read_parquet(inj / "healthy.parquet")
+    assert sorted(healthy.select("curriculum", "case").rows()) == [
+        ("injury", "air"), ("injury", "floor"), ("injury_control", "air"),
+        ("injury_control", "floor")]
+    summary = (inj / "summary.md").read_text()
+    assert "**Verdict**" in summary and "**Verdict (injury_control)**" in summary
+    assert (inj / "forward_cyclical.png").stat().st_size > 0
+    audit = pl.read_parquet(root / "audit" / "body.parquet")
+    cut = audit.filter(pl.col("case") == "cut").row(0, named=True)
+    assert cut["injured_leg"] == "rb" and 0 <= cut["injured_leg_static_coverage"] <= 1
+    proc = smk(work, "-n", *INJURY_TINY)
+    assert not dry_run_jobs(proc.stdout + proc.stderr), "a finished injury run is not up to date"
