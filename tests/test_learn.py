@@ -164,17 +164,19 @@ def test_open_loop_attempt_equals_the_closed_loop(short_cfg, case):
     assert fast.act.max() == 1.0 and fast.act.min() == 0.0
 
 
-def test_a_repeated_case_is_a_new_stage_with_its_own_streams(cfg, best_run):
+def test_a_repeated_case_is_a_new_stage_with_its_own_streams(cfg):
     """The injury control walks floor, floor: the repeat babbles and aims anew, while the
     first occurrence keeps its streams (a run without the repeat is its prefix, bitwise)."""
     c = _short(cfg)
-    c["curricula"] = {"short": ["air", "floor"], "again": ["air", "floor", "floor"]}
+    c["curricula"] = {"again": ["air", "floor", "floor"]}
     s = settings_mod.from_config(c)
+    c["curricula"] = {"again": ["air", "floor"]}  # same name: same net seed, same scaling
+    without = settings_mod.from_config(c)
     conf = Configuration(feedback=True, tactile=True, ann="multi")
     stages = []
     r = learn.run_curriculum(s, "again", "p2p", conf, seed=3,
                              on_stage=lambda k, case, att, m, ref: stages.append((k, case, ref)))
-    prefix = learn.run_curriculum(s, "short", "p2p", conf, seed=3, backward_test=False)
+    prefix = learn.run_curriculum(without, "again", "p2p", conf, seed=3, backward_test=False)
     n = len(prefix.forward)
     assert [(a.stage, a.case, a.refinement, a.rmse_rad) for a in r.forward[:n]] == [
         (a.stage, a.case, a.refinement, a.rmse_rad) for a in prefix.forward]
