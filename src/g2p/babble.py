@@ -39,8 +39,11 @@ def n_steps(duration_s: float, dt: float) -> int:
     return int(round(duration_s / dt))
 
 
-def babble(settings: Settings, body: Body, seed: int, *stream: str) -> Trial:
-    """60 s (config) of motor babbling on ``body`` from the stream (seed, 'babble', case)."""
+def babble(settings: Settings, body: Body, seed: int, *stream: str | int) -> Trial:
+    """60 s (config) of motor babbling on ``body`` from the stream (seed, 'babble', case).
+
+    ``stream`` extends the key: the scaling babbling, a repeated stage (``repeat_stream``).
+    """
     bc = settings.babble
     acts = babble_activations(n_steps(bc.duration_s, body.dt), N_MUSCLES, body.dt,
                               bc.switch_rate_hz, rng(seed, "babble", body.case, *stream),

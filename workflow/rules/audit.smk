@@ -7,7 +7,7 @@ rule audit_case:
         postures=results("audit/cases/{case}_postures.parquet"),
     params:
         code=code("audit_case.py"),
-        cfg=lambda w: sections("body", "cases", "babble", "task", "audit"),
+        cfg=lambda w: {**sections("body", "babble", "task", "audit"), "cases": case_subset([w.case])},
     log:
         logs("audit/{case}.log"),
     threads: 1
