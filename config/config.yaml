@@ -156,3 +156,37 @@ paper:
   authors_median_deg:
     cyclical: {air: 3.0, floor: 3.5, light: 3.6, heavy: 3.7}
     p2p: {air: 4.7, floor: 4.9, light: 5.1, heavy: 5.0}
+
+# Videos of trials (issue 13): replayed from the recorded generalized positions, never
+# simulated again. `snakemake --cores 2 videos` renders `videos:`'s selection; any run's trial
+# has a wildcard target (README, Videos). Nothing here changes the dynamics.
+render:
+  width: 640                        # px, one picture
+  height: 480
+  fps: 30                           # frame i is the recorded state nearest i / fps s
+  crf: 23                           # H.264 constant rate factor (lower: larger, sharper)
+  camera:                           # tracks the torso: the same framing in every case
+    distance: 2.4                   # m from the look-at point
+    azimuth_deg: 125                # 90: a side view from the right (-y); more: from the front
+    elevation_deg: -14
+    lookat: [0.0, 0.0, -0.2]        # m, relative to the torso centre
+  light_height: 2.5                 # m above the torso, following it
+  floor:                            # a checker floor, so the body's motion over it shows
+    square: 0.25                    # m, side of one checker square
+    rgb1: [0.35, 0.38, 0.42]
+    rgb2: [0.55, 0.58, 0.62]
+  quality:                          # software rendering (llvmpipe): about 6x faster than
+    shadows: true                   # MuJoCo's defaults (4 samples, 28 slices, 4096 shadow map)
+    shadowsize: 1024
+    offsamples: 0                   # no multisampling
+    numslices: 12
+    numstacks: 8
+  plot_leg: rf                      # the leg whose desired and actual angles the pairs plot
+  plot_height: 240                  # px, the plot under each picture of a pair
+  filmstrip_every_s: 1.0            # one frame a second in the PNG filmstrip
+  filmstrip_width: 320              # px, one frame of the filmstrip
+  videos:                           # what `snakemake videos` renders, for every study task
+    curriculum: E2H
+    seed: 0
+    best: fb1-tac1-multi
+    worst: fb0-tac0-single

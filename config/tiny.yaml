@@ -22,3 +22,5 @@ audit:                                                # the body audit, cut to a
   n_postures: 20
   hold_s: 0.2
   grid: 4
+render:                                               # the videos of the tiny study's two sides
+  videos: {curriculum: tiny, seed: 0, best: fb1-tac0-multi, worst: fb0-tac0-multi}

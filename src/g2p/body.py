@@ -269,14 +269,28 @@ def _floor_start_height(body: BodySettings, case: Case) -> float:
     return body.torso.height - lowest + body.torso.start_clearance
 
 
+def _qpos_start(case: Case) -> int:
+    return 0 if case.fixed else len(_ROOT_JOINTS)
+
+
+@lru_cache(maxsize=32)
+def case_mjcf(body: BodySettings, case: Case) -> str:
+    """The final MJCF text of one case (muscle length ranges and start height resolved).
+
+    ``build`` compiles exactly this text; the renderer (``g2p.video``) adds its camera,
+    light and floor texture to it, so a replay shows the simulated body and nothing else.
+    """
+    height = None if case.fixed else _floor_start_height(body, case)
+    m0 = mujoco.MjModel.from_xml_string(build_mjcf(body, case, torso_height=height))
+    lr = tendon_length_ranges(m0, _qpos_start(case), body.muscle.lengthrange_grid)
+    return build_mjcf(body, case, lr, torso_height=height)
+
+
 @lru_cache(maxsize=32)
 def build(body: BodySettings, case: Case) -> Body:
     """Compile the model of one case (once per process: settings are hashable)."""
-    height = None if case.fixed else _floor_start_height(body, case)
-    qstart = 0 if case.fixed else len(_ROOT_JOINTS)
-    m0 = mujoco.MjModel.from_xml_string(build_mjcf(body, case, torso_height=height))
-    lr = tendon_length_ranges(m0, qstart, body.muscle.lengthrange_grid)
-    model = mujoco.MjModel.from_xml_string(build_mjcf(body, case, lr, torso_height=height))
+    qstart = _qpos_start(case)
+    model = mujoco.MjModel.from_xml_string(case_mjcf(body, case))
     mass = float(model.body_subtreemass[model.body("torso").id])
     return Body(case=case.name, model=model, qpos_start=qstart, qvel_start=qstart, mass_kg=mass)
 

@@ -161,6 +161,15 @@ def validate(cfg: dict) -> dict:
             Configuration(**c)
         except ConfigError as err:
             raise ConfigError(f"config key 'study.configurations.{i}': {err}") from None
+    videos = cfg["render"]["videos"]
+    if videos["curriculum"] not in cfg["curricula"]:
+        raise ConfigError(f"config key 'render.videos.curriculum' names curriculum "
+                          f"{videos['curriculum']!r}; allowed: {sorted(cfg['curricula'])}")
+    for side in ("best", "worst"):
+        try:
+            Configuration.parse(videos[side])
+        except ConfigError as err:
+            raise ConfigError(f"config key 'render.videos.{side}': {err}") from None
     ranges = [("body.leg.thigh_range", cfg["body"]["leg"]["thigh_range"]),
               ("body.leg.shin_range", cfg["body"]["leg"]["shin_range"])]
     for t in ("cyclical", "p2p"):

@@ -245,6 +245,61 @@ class Paper:
     authors_median_deg: Mapping[str, Mapping[str, float]] | None
 
 
+@dataclass(frozen=True)
+class Camera:
+    """Where the tracking camera sits: spherical offset from a point fixed to the torso."""
+
+    distance: float
+    azimuth_deg: float
+    elevation_deg: float
+    lookat: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Floor:
+    square: float
+    rgb1: tuple[float, float, float]
+    rgb2: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Quality:
+    shadows: bool
+    shadowsize: int
+    offsamples: int
+    numslices: int
+    numstacks: int
+
+
+@dataclass(frozen=True)
+class Videos:
+    """What ``snakemake videos`` renders (best against worst, one curriculum and seed)."""
+
+    curriculum: str
+    seed: int
+    best: str
+    worst: str
+
+
+@dataclass(frozen=True)
+class Render:
+    """Videos of recorded trials: picture, camera, floor, quality (nothing of the dynamics)."""
+
+    width: int
+    height: int
+    fps: float
+    crf: int
+    camera: Camera
+    light_height: float
+    floor: Floor
+    quality: Quality
+    plot_leg: str
+    plot_height: int
+    filmstrip_every_s: float
+    filmstrip_width: int
+    videos: Videos
+
+
 class _Missing:
     """A config section this job was not given; any use names it."""
 
@@ -281,6 +336,7 @@ class Settings:
     study: Study
     audit: Audit
     paper: Paper
+    render: Render
     raw: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     def case(self, name: str) -> Case:

@@ -9,6 +9,10 @@ $defs:
   triple: {type: array, items: {type: number}, minItems: 3, maxItems: 3}
   triple_pos: {type: array, items: {$ref: "#/$defs/pos"}, minItems: 3, maxItems: 3}
   range: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
+  # H.264 (yuv420p) needs even frame sizes
+  even_px: {type: integer, minimum: 16, maximum: 4096, multipleOf: 2}
+  rgb: {type: array, items: {type: number, minimum: 0, maximum: 1}, minItems: 3, maxItems: 3}
+  configuration_name: {type: string, pattern: "^fb[01]-tac[01]-(single|multi|hybrid)$"}
   # Case names are defined by the config's own `cases:` (g2p.config checks every reference).
   case_name: {type: string, pattern: "^[A-Za-z0-9_]+$"}
   visual_part:
@@ -31,7 +35,7 @@ $defs:
 type: object
 additionalProperties: false
 required: [results_root, body, cases, task, babble, ann, feedback, learn, seeds, curricula, study,
-           audit, paper]
+           audit, paper, render]
 properties:
   results_root:
     description: folder of every output of this config (relative to the workflow directory)
@@ -268,3 +272,54 @@ properties:
             properties:
               cyclical: {$ref: "#/$defs/per_case_deg"}
               p2p: {$ref: "#/$defs/per_case_deg"}
+  render:
+    type: object
+    additionalProperties: false
+    required: [width, height, fps, crf, camera, light_height, floor, quality, plot_leg,
+               plot_height, filmstrip_every_s, filmstrip_width, videos]
+    properties:
+      width: {$ref: "#/$defs/even_px"}
+      height: {$ref: "#/$defs/even_px"}
+      fps: {$ref: "#/$defs/pos"}
+      crf: {type: integer, minimum: 0, maximum: 51}
+      camera:
+        type: object
+        additionalProperties: false
+        required: [distance, azimuth_deg, elevation_deg, lookat]
+        properties:
+          distance: {$ref: "#/$defs/pos"}
+          azimuth_deg: {type: number}
+          elevation_deg: {type: number, exclusiveMinimum: -90, exclusiveMaximum: 90}
+          lookat: {$ref: "#/$defs/triple"}
+      light_height: {$ref: "#/$defs/pos"}
+      floor:
+        type: object
+        additionalProperties: false
+        required: [square, rgb1, rgb2]
+        properties:
+          square: {$ref: "#/$defs/pos"}
+          rgb1: {$ref: "#/$defs/rgb"}
+          rgb2: {$ref: "#/$defs/rgb"}
+      quality:
+        type: object
+        additionalProperties: false
+        required: [shadows, shadowsize, offsamples, numslices, numstacks]
+        properties:
+          shadows: {type: boolean}
+          shadowsize: {$ref: "#/$defs/posint"}
+          offsamples: {$ref: "#/$defs/nonnegint"}
+          numslices: {type: integer, minimum: 3}
+          numstacks: {type: integer, minimum: 2}
+      plot_leg: {enum: [rb, rf, lb, lf]}
+      plot_height: {$ref: "#/$defs/even_px"}
+      filmstrip_every_s: {$ref: "#/$defs/pos"}
+      filmstrip_width: {$ref: "#/$defs/even_px"}
+      videos:
+        type: object
+        additionalProperties: false
+        required: [curriculum, seed, best, worst]
+        properties:
+          curriculum: {type: string}
+          seed: {$ref: "#/$defs/nonnegint"}
+          best: {$ref: "#/$defs/configuration_name"}
+          worst: {$ref: "#/$defs/configuration_name"}
