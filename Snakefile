@@ -12,6 +12,7 @@ include: "workflow/rules/learn.smk"
 include: "workflow/rules/backward.smk"
 include: "workflow/rules/tables.smk"
 include: "workflow/rules/report.smk"
+include: "workflow/rules/videos.smk"
 
 
 rule all:

@@ -19,4 +19,5 @@ dependencies:
       - matplotlib==3.11.2
       - pyyaml==6.0.4
       - jsonschema==4.26.0
+      - imageio-ffmpeg==0.8.2
       - -e ../..

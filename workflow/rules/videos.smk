@@ -1,0 +1,158 @@
+# Videos (issue 13): trials replayed from their recorded generalized positions, never simulated
+# again. `snakemake --cores 2 videos` renders `render.videos`'s selection for every task of the
+# study; any run's trial has its own target:
+#   {root}/videos/{curriculum}/{task}/{configuration}/seed{seed}/{case}.mp4          backward test
+#   {root}/videos/{curriculum}/{task}/{configuration}/seed{seed}/{case}-{attempt}.mp4
+#        an attempt of learning: first (after babbling), last, or r<refinement>
+#   {root}/videos/{curriculum}/{task}/{configuration}/seed{seed}/{case}-learning.mp4 first | last
+#   {root}/videos/{curriculum}/{task}/{left}-vs-{right}/seed{seed}/{case}.mp4       backward pair
+# Each with a self-contained .html page and a .png filmstrip; .json holds its labels.
+
+import os
+
+from g2p.video import report_labels
+
+VIDEOS = os.path.join(ROOT, "videos", "{curriculum}", "{task}", "{configuration}", "seed{seed}")
+PAIRS = os.path.join(ROOT, "videos", "{curriculum}", "{task}", "{left}-vs-{right}", "seed{seed}")
+VIDEO_SECTIONS = ("body", "cases", "learn", "render")
+
+
+def video_labels(wildcards, output):
+    """The report's labels of a video, read from its info file once it exists."""
+    return report_labels(output.info)
+
+
+def video_outputs(base, caption):
+    """The MP4, its HTML page and filmstrip (both in the report) and its labels file."""
+    flag = dict(caption=caption, category="Videos", subcategory="{task}, {curriculum}, seed {seed}",
+                labels=video_labels)
+    return dict(mp4=f"{base}.mp4", html=report(f"{base}.html", **flag),
+                png=report(f"{base}.png", **flag), info=f"{base}.json")
+
+
+rule video_backward:
+    input:
+        trials=f"{RUN}/backward_trials.parquet",
+    output:
+        **video_outputs(f"{VIDEOS}/{{case}}", "../report/video_backward.rst"),
+    params:
+        cfg=lambda w: sections(*VIDEO_SECTIONS, curriculum=w.curriculum),
+    log:
+        logs("videos/{curriculum}/{task}/{configuration}/seed{seed}/{case}.log"),
+    threads: 1
+    conda:
+        "../envs/g2p.yaml"
+    resources:
+        mem_mb=1500,
+        runtime=10,
+    script:
+        "../scripts/video.py"
+
+
+rule video_attempt:
+    input:
+        trials=f"{RUN}/stages",
+    output:
+        mp4=f"{VIDEOS}/{{case}}-{{attempt}}.mp4",
+        html=f"{VIDEOS}/{{case}}-{{attempt}}.html",
+        png=f"{VIDEOS}/{{case}}-{{attempt}}.png",
+        info=f"{VIDEOS}/{{case}}-{{attempt}}.json",
+    wildcard_constraints:
+        attempt=r"first|last|r\d+",
+    params:
+        cfg=lambda w: sections(*VIDEO_SECTIONS, curriculum=w.curriculum),
+    log:
+        logs("videos/{curriculum}/{task}/{configuration}/seed{seed}/{case}-{attempt}.log"),
+    threads: 1
+    conda:
+        "../envs/g2p.yaml"
+    resources:
+        mem_mb=1500,
+        runtime=10,
+    script:
+        "../scripts/video.py"
+
+
+rule video_learning:
+    input:
+        left=f"{VIDEOS}/{{case}}-first.mp4",
+        left_info=f"{VIDEOS}/{{case}}-first.json",
+        right=f"{VIDEOS}/{{case}}-last.mp4",
+        right_info=f"{VIDEOS}/{{case}}-last.json",
+        left_trials=f"{RUN}/stages",
+        right_trials=f"{RUN}/stages",
+    output:
+        **video_outputs(f"{VIDEOS}/{{case}}-learning", "../report/video_learning.rst"),
+    params:
+        cfg=lambda w: sections(*VIDEO_SECTIONS, curriculum=w.curriculum),
+        what="The robot learning: its first attempt after babbling (left) and its last (right).",
+    log:
+        logs("videos/{curriculum}/{task}/{configuration}/seed{seed}/{case}-learning.log"),
+    threads: 1
+    conda:
+        "../envs/g2p.yaml"
+    resources:
+        mem_mb=3000,
+        runtime=10,
+    script:
+        "../scripts/video_pair.py"
+
+
+def _side(side, name):
+    """Input ``name`` of one side of a backward pair (``left`` or ``right`` configuration)."""
+    def path(w):
+        fmt = dict(curriculum=w.curriculum, task=w.task, configuration=getattr(w, side),
+                   seed=w.seed, case=w.case)
+        return {"mp4": f"{VIDEOS}/{{case}}.mp4", "info": f"{VIDEOS}/{{case}}.json",
+                "trials": f"{RUN}/backward_trials.parquet"}[name].format(**fmt)
+    return path
+
+
+rule video_compare:
+    input:
+        left=_side("left", "mp4"),
+        left_info=_side("left", "info"),
+        left_trials=_side("left", "trials"),
+        right=_side("right", "mp4"),
+        right_info=_side("right", "info"),
+        right_trials=_side("right", "trials"),
+    output:
+        **video_outputs(f"{PAIRS}/{{case}}", "../report/video_compare.rst"),
+    wildcard_constraints:
+        left="fb[01]-tac[01]-(" + "|".join(ANNS) + ")",
+        right="fb[01]-tac[01]-(" + "|".join(ANNS) + ")",
+    params:
+        cfg=lambda w: sections(*VIDEO_SECTIONS, curriculum=w.curriculum),
+        what="The backward test of two configurations, side by side.",
+    log:
+        logs("videos/{curriculum}/{task}/{left}-vs-{right}/seed{seed}/{case}.log"),
+    threads: 1
+    conda:
+        "../envs/g2p.yaml"
+    resources:
+        mem_mb=3000,
+        runtime=10,
+    script:
+        "../scripts/video_pair.py"
+
+
+def videos_targets():
+    """`render.videos`'s selection, every task of the study: each configuration's backward
+    trial and learning pair per case, and best against worst per case."""
+    v = config["render"]["videos"]
+    out = []
+    for task in TASKS:
+        fmt = dict(curriculum=v["curriculum"], task=task, seed=v["seed"])
+        for case in config["curricula"][v["curriculum"]]:
+            for conf in (v["best"], v["worst"]):
+                base = VIDEOS.format(configuration=conf, **fmt)
+                out += [f"{base}/{case}.html", f"{base}/{case}.png",
+                        f"{base}/{case}-learning.html", f"{base}/{case}-learning.png"]
+            base = PAIRS.format(left=v["best"], right=v["worst"], **fmt)
+            out += [f"{base}/{case}.html", f"{base}/{case}.png"]
+    return out
+
+
+rule videos:
+    input:
+        videos_targets(),

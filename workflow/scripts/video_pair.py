@@ -1,0 +1,13 @@
+from g2p.jobs import job_log, video_pair_job
+
+w, i, o = snakemake.wildcards, snakemake.input, snakemake.output
+
+
+def side(name):
+    return {"mp4": i[name], "info": i[f"{name}_info"], "trials": i[f"{name}_trials"],
+            "curriculum": w.curriculum}
+
+
+with job_log(snakemake.log[0]):
+    video_pair_job(snakemake.params.cfg, snakemake.params.what, side("left"), side("right"),
+                   o.mp4, o.html, o.png, o.info)
