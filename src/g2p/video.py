@@ -79,6 +79,8 @@ def gl_context(width: int, height: int):
     renders headless.
     """
     backend = gl_backend()
+    # Mesa's software renderer would start a thread per core; a job declares one core
+    os.environ.setdefault("LP_NUM_THREADS", "1")
     try:
         if backend == "egl":
             os.environ.setdefault("PYOPENGL_PLATFORM", "egl")

@@ -8,27 +8,6 @@
 #   {root}/videos/{curriculum}/{task}/{left}-vs-{right}/seed{seed}/{case}.mp4       backward pair
 # Each with a self-contained .html page and a .png filmstrip; .json holds its labels.
 
-import os
-
-from g2p.video import report_labels
-
-VIDEOS = os.path.join(ROOT, "videos", "{curriculum}", "{task}", "{configuration}", "seed{seed}")
-PAIRS = os.path.join(ROOT, "videos", "{curriculum}", "{task}", "{left}-vs-{right}", "seed{seed}")
-VIDEO_SECTIONS = ("body", "cases", "learn", "render")
-
-
-def video_labels(wildcards, output):
-    """The report's labels of a video, read from its info file once it exists."""
-    return report_labels(output.info)
-
-
-def video_outputs(base, caption):
-    """The MP4, its HTML page and filmstrip (both in the report) and its labels file."""
-    flag = dict(caption=caption, category="Videos", subcategory="{task}, {curriculum}, seed {seed}",
-                labels=video_labels)
-    return dict(mp4=f"{base}.mp4", html=report(f"{base}.html", **flag),
-                png=report(f"{base}.png", **flag), info=f"{base}.json")
-
 
 rule video_backward:
     input:
@@ -98,16 +77,6 @@ rule video_learning:
         "../scripts/video_pair.py"
 
 
-def _side(side, name):
-    """Input ``name`` of one side of a backward pair (``left`` or ``right`` configuration)."""
-    def path(w):
-        fmt = dict(curriculum=w.curriculum, task=w.task, configuration=getattr(w, side),
-                   seed=w.seed, case=w.case)
-        return {"mp4": f"{VIDEOS}/{{case}}.mp4", "info": f"{VIDEOS}/{{case}}.json",
-                "trials": f"{RUN}/backward_trials.parquet"}[name].format(**fmt)
-    return path
-
-
 rule video_compare:
     input:
         left=_side("left", "mp4"),
@@ -134,23 +103,6 @@ rule video_compare:
         runtime=10,
     script:
         "../scripts/video_pair.py"
-
-
-def videos_targets():
-    """`render.videos`'s selection, every task of the study: each configuration's backward
-    trial and learning pair per case, and best against worst per case."""
-    v = config["render"]["videos"]
-    out = []
-    for task in TASKS:
-        fmt = dict(curriculum=v["curriculum"], task=task, seed=v["seed"])
-        for case in config["curricula"][v["curriculum"]]:
-            for conf in (v["best"], v["worst"]):
-                base = VIDEOS.format(configuration=conf, **fmt)
-                out += [f"{base}/{case}.html", f"{base}/{case}.png",
-                        f"{base}/{case}-learning.html", f"{base}/{case}-learning.png"]
-            base = PAIRS.format(left=v["best"], right=v["worst"], **fmt)
-            out += [f"{base}/{case}.html", f"{base}/{case}.png"]
-    return out
 
 
 rule videos:
