@@ -417,21 +417,27 @@ def _thumbnail(frame: np.ndarray, width: int) -> np.ndarray:
 
 
 def write_filmstrip(path: str | Path, frames: Sequence[np.ndarray], fps: float, r: Render,
-                    title: str, columns: int = 5) -> None:
-    """PNG of one frame every ``r.filmstrip_every_s`` s, labelled with its time."""
+                    title: str) -> None:
+    """PNG of one frame every ``r.filmstrip_every_s`` s, labelled with its time.
+
+    A picture is ``r.filmstrip_width`` wide (a pair twice that), five pictures a row.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    scale = max(1, frames[0].shape[1] // r.width)
     step = max(1, round(r.filmstrip_every_s * fps))
     picks = list(range(0, len(frames), step))
-    thumbs = [_thumbnail(frames[i], r.filmstrip_width) for i in picks]
-    ncol = min(columns, len(thumbs))
+    thumbs = [_thumbnail(frames[i], r.filmstrip_width * scale) for i in picks]
+    ncol = min(max(1, 5 // scale), len(thumbs))
     nrow = math.ceil(len(thumbs) / ncol)
     th, tw = thumbs[0].shape[:2]
     dpi = 100
-    fig, axes = plt.subplots(nrow, ncol, figsize=(ncol * tw / dpi, nrow * (th + 24) / dpi + 0.4),
+    lines = title.count("\n") + 1
+    fig, axes = plt.subplots(nrow, ncol, figsize=(ncol * tw / dpi,
+                                                  nrow * (th + 24) / dpi + 0.2 + 0.2 * lines),
                              dpi=dpi, squeeze=False)
     for ax in axes.flat:
         ax.axis("off")
@@ -572,7 +578,7 @@ def render_pair(settings: Settings, left: Clip, right: Clip, left_mp4: str | Pat
     if html_path is not None:
         io.write_text(html_path, html_page(mp4, title, _caption(title, what)))
     if png is not None:
-        write_filmstrip(png, frames, r.fps, r, title)
+        write_filmstrip(png, frames, r.fps, r, title.replace(" | ", "\n"))
     return n
 
 
