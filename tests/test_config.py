@@ -346,3 +346,15 @@ def test_schema_vocabularies_match_the_code():
     ann = study["configurations"]["items"]["properties"]["ann"]["enum"]
     assert tuple(ann) == ANNS
     assert tuple(schema["properties"]["task"]["required"]) == TASKS
+
+
+def test_render_section_is_checked(fresh_cfg):
+    bad = copy.deepcopy(fresh_cfg)
+    bad["render"]["videos"]["curriculum"] = "E2X"
+    _raises(bad, "render.videos.curriculum", "E2X", "E2H")
+    bad = copy.deepcopy(fresh_cfg)
+    bad["render"]["width"] = 641  # H.264 (yuv420p) needs even sizes
+    _raises(bad, "render.width", "641")
+    bad = copy.deepcopy(fresh_cfg)
+    bad["render"]["videos"]["best"] = "fb2-tac1-multi"
+    _raises(bad, "render.videos.best", "fb2-tac1-multi")
