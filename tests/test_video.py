@@ -193,18 +193,23 @@ def test_one_second_clip(settings, bodies, tmp_path, gl):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_blank_model_would_fail_the_body_check(settings, bodies, gl):
-    """The body-pixel check can fail: a posture far below the floor shows no body."""
-    rm = video.render_model(settings, "floor")
-    d = mujoco.MjData(rm)
-    q = rm.qpos0.copy()
-    q[1] = -5.0  # rootz: 5 m under the floor
-    with video.Renderer(rm, settings.render) as ren:
-        video.pose(rm, d, q)
-        under = ren.render(d)
-        video.pose(rm, d, rm.qpos0.copy())
-        standing = ren.render(d)
-    assert _warm(under).mean() < 0.001 < 0.01 < _warm(standing).mean()
+def test_body_check_can_fail(settings, gl):
+    """The body-pixel check fails on a picture without the body: a camera looking away."""
+    import dataclasses
+
+    r = settings.render
+    away = dataclasses.replace(r, camera=dataclasses.replace(r.camera, lookat=(0.0, 30.0, 0.0)))
+    base = case_mjcf(settings.body, settings.case("floor"))
+    pictures = []
+    for rs in (away, r):
+        rm = mujoco.MjModel.from_xml_string(video.render_mjcf(base, rs))
+        d = mujoco.MjData(rm)
+        with video.Renderer(rm, rs) as ren:
+            video.pose(rm, d, rm.qpos0.copy())
+            pictures.append(ren.render(d))
+    empty, standing = pictures
+    assert empty.std() > 5  # floor and sky are drawn
+    assert _warm(empty).mean() < 0.001 < 0.01 < _warm(standing).mean()
 
 
 def test_pair_with_plots_and_cursor(settings, bodies, tmp_path, gl):
