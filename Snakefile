@@ -13,6 +13,7 @@ include: "workflow/rules/backward.smk"
 include: "workflow/rules/tables.smk"
 include: "workflow/rules/report.smk"
 include: "workflow/rules/injury.smk"
+include: "workflow/rules/videos.smk"
 
 
 rule all:
