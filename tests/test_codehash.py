@@ -4,6 +4,7 @@ layout change nothing. Run on a copy of the package, one script per pipeline rul
 
 from __future__ import annotations
 
+import re
 import shutil
 from pathlib import Path
 
@@ -13,7 +14,8 @@ from g2p import codehash
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPTS = sorted((ROOT / "workflow" / "scripts").glob("*.py"))
-PHYSICS = {"babble", "scaling_babble", "learn", "backward", "audit_case"}
+PHYSICS = {"babble", "babble_repeat", "scaling_babble", "learn", "backward", "stage_backward",
+           "audit_case", "video", "video_pair"}
 
 
 @pytest.fixture
@@ -37,20 +39,23 @@ def changed_after(pkg: Path, module: str, edit) -> set[str]:
 
 def test_every_rule_has_a_script_and_all_hashes_differ(pkg):
     h = hashes(pkg)
-    assert len(h) == 10, sorted(h)
+    used = set()
+    for smk in (ROOT / "workflow" / "rules").glob("*.smk"):
+        used |= set(re.findall(r'"\.\./scripts/(\w+)\.py"', smk.read_text()))
+    assert set(h) == used, f"scripts without a rule or rules without a script: {set(h) ^ used}"
     assert len(set(h.values())) == len(h), "two jobs share a code hash"
     assert h == hashes(pkg), "the hash is not stable"
 
 
 def test_controller_change_reruns_learn_and_backward_only(pkg):
     got = changed_after(pkg, "controller", lambda s: s + "\nEXTRA_CONSTANT = 1\n")
-    assert got == {"learn", "backward"}
+    assert got == {"learn", "backward", "stage_backward"}
 
 
 def test_figures_change_reruns_the_figure_jobs_only(pkg):
     # the audit job draws the posture figure with g2p.figures; the audit cases do not
     got = changed_after(pkg, "figures", lambda s: s + "\nEXTRA_CONSTANT = 1\n")
-    assert got == {"figures", "audit"}
+    assert got == {"figures", "audit", "injury_figures"}
 
 
 def test_io_change_reruns_every_job(pkg):
@@ -60,8 +65,10 @@ def test_io_change_reruns_every_job(pkg):
 
 def test_a_job_edit_reruns_that_job_only(pkg):
     got = changed_after(pkg, "jobs", lambda s: s.replace(
-        'log.info("backward: %s"', 'log.info("backward errors: %s"'))
-    assert got == {"backward"}
+        'errors = backward_frame(attempts, reference, labels)',
+        'errors = backward_frame(attempts, reference, labels)  # edited\n    errors = errors'))
+    # the stage backward test runs the backward job: it reruns too
+    assert got == {"backward", "stage_backward"}
 
 
 def test_shared_job_helper_edit_reruns_the_jobs_that_share_it(pkg):

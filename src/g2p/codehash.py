@@ -113,22 +113,37 @@ def _module_file(root: str, module: str) -> Path | None:
 
 
 def _unit(path: str, module: str, names: frozenset[str] | None) -> tuple[str, Imports]:
-    """(syntax hash, imports) of one module, keeping only the jobs in ``names``."""
+    """(syntax hash, imports) of one module, keeping only the jobs in ``names`` and the jobs
+    they call (a job that runs another, as the stage backward test runs the backward test,
+    depends on its code)."""
     text = Path(path).read_text(encoding="utf-8")
-    kept = [(h, imp) for name, h, imp in _statements(text, path, module)
+    statements = _statements(text, path, module)
+    if names is not None:
+        calls = {name: called for name, _, _, called in statements if name}
+        names, todo = set(names), list(names)
+        while todo:
+            for callee in calls.get(todo.pop(), ()):
+                if callee.endswith(JOB_SUFFIX) and callee in calls and callee not in names:
+                    names.add(callee)
+                    todo.append(callee)
+    kept = [(h, imp) for name, h, imp, _ in statements
             if names is None or not name.endswith(JOB_SUFFIX) or name in names]
     digest = hashlib.sha256("".join(h for h, _ in kept).encode()).hexdigest()[:16]
     return digest, tuple(i for _, imp in kept for i in imp)
 
 
 @functools.cache
-def _statements(text: str, path: str, module: str) -> tuple[tuple[str, str, Imports], ...]:
-    """(name of a top-level def or "", syntax hash, imports) of each top-level statement
-    (cached by content: a Snakefile parse hashes each module once for all rules)."""
+def _statements(text: str, path: str, module: str
+                ) -> tuple[tuple[str, str, Imports, frozenset[str]], ...]:
+    """(name of a top-level def or "", syntax hash, imports, names it calls) of each top-level
+    statement (cached by content: a Snakefile parse hashes each module once for all rules)."""
     tree = ast.parse(text, filename=path)
     _strip_docstrings(tree)
     return tuple((s.name if isinstance(s, ast.FunctionDef | ast.AsyncFunctionDef) else "",
-                  _dump_hash(s), _imports(s, module)) for s in tree.body)
+                  _dump_hash(s), _imports(s, module),
+                  frozenset(n.func.id for n in ast.walk(s)
+                            if isinstance(n, ast.Call) and isinstance(n.func, ast.Name)))
+                 for s in tree.body)
 
 
 def _is_type_checking(node: ast.If) -> bool:
