@@ -640,14 +640,17 @@ def test_provenance_records_the_jobs_code_hash(tiny_ref):
 
 def test_a_case_outside_the_study_reruns_only_its_audit(tiny_ref, tmp_path):
     """Adding a case no curriculum of the study names (as the default config's weak and cut)
-    lists only that case's audit: every learning, backward and table job is untouched."""
+    lists only that case's audit (and the summary, which states the config's hash): every
+    learning, backward and table job is untouched."""
     work = copy_run(tiny_ref, tmp_path / "extra_case")
     extra = work / "config" / "test_extra_case.yaml"
     extra.write_text("cases:\n  moon: {fixed: false, floor: true, load_density: 500,"
                      " injury: {leg: lf, muscle: 0, fraction: 0.5}}\n")
     proc = smk(work, "-n", *TINY, "config/test_extra_case.yaml")
     jobs = dry_run_jobs(proc.stdout + proc.stderr)
-    assert sorted(r for r, _ in jobs) == ["all", "audit", "audit_case"], jobs
+    # the summary states the whole config's hash and the command: it is rewritten from the same
+    # tables; no learning, backward or table job reruns
+    assert sorted(r for r, _ in jobs) == ["all", "audit", "audit_case", "summary"], jobs
     assert [w for r, w in jobs if r == "audit_case"] == [{"case": "moon"}]
 
 
