@@ -10,6 +10,7 @@ The whole file takes about 3 to 4 minutes.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
@@ -69,6 +70,21 @@ def _env() -> dict[str, str]:
     env["PATH"] = f"{SNAKEMAKE.parent}{os.pathsep}{env.get('PATH', '')}"
     env.setdefault("MPLBACKEND", "Agg")
     return env
+
+
+@contextlib.contextmanager
+def background_snakemake(work: Path, logs: Path, *args: str):
+    """Snakemake started in its own session (stdout and stderr to files in ``logs``), for tests
+    that act on a live run; however the test ends, the run's process group is killed."""
+    with open(logs / "stdout", "w") as out, open(logs / "stderr", "w") as err:
+        proc = subprocess.Popen([str(SNAKEMAKE), *args], cwd=work, env=_env(),
+                                stdout=out, stderr=err, start_new_session=True)
+        try:
+            yield proc
+        finally:
+            if proc.poll() is None:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait(timeout=30)
 
 
 def _tail(text: str | bytes | None, n: int = 40) -> str:
@@ -416,10 +432,7 @@ def test_kill_and_resume_matches_uninterrupted_run(tiny_ref, tmp_path):
     learn_outputs = [r[4] / "forward.parquet" for r in run_dirs(work, grid)]
     assert len(learn_outputs) >= 3, "tiny config must have several learn jobs to kill between"
     final = work / TINY_ROOT / "tables" / "forward.parquet"
-    out, err = open(tmp_path / "stdout", "w"), open(tmp_path / "stderr", "w")
-    proc = subprocess.Popen([str(SNAKEMAKE), *CORES, *TINY], cwd=work, env=_env(),
-                            stdout=out, stderr=err, start_new_session=True)
-    try:
+    with background_snakemake(work, tmp_path, *CORES, *TINY) as proc:
         deadline = time.monotonic() + TINY_TIMEOUT
         while not any(p.exists() for p in learn_outputs):
             assert proc.poll() is None, (
@@ -430,12 +443,6 @@ def test_kill_and_resume_matches_uninterrupted_run(tiny_ref, tmp_path):
         done_at_kill = [p for p in learn_outputs if p.exists()]
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait(timeout=30)
-    finally:
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait(timeout=30)
-        out.close()
-        err.close()
     assert proc.returncode == -signal.SIGKILL
     assert not final.exists(), "the run finished before it was killed; tiny config too small?"
     assert len(done_at_kill) < len(learn_outputs), "every learn job finished before the kill"
@@ -479,10 +486,7 @@ def test_study_steps_equal_the_steps_tiny_simulates(tiny_ref):
 def test_second_run_beside_a_live_one_refuses_and_the_live_one_finishes(tiny_ref, tmp_path):
     work = copy_workflow(tmp_path / "live")
     holder = work / ".snakemake" / "g2p-run.holder"
-    out, err = open(tmp_path / "stdout", "w"), open(tmp_path / "stderr", "w")
-    live = subprocess.Popen([str(SNAKEMAKE), *CORES, *TINY], cwd=work, env=_env(),
-                            stdout=out, stderr=err, start_new_session=True)
-    try:
+    with background_snakemake(work, tmp_path, *CORES, *TINY) as live:
         deadline = time.monotonic() + TINY_TIMEOUT
         while not holder.exists():
             assert live.poll() is None, f"the live run ended (exit {live.returncode}) early"
@@ -500,12 +504,6 @@ def test_second_run_beside_a_live_one_refuses_and_the_live_one_finishes(tiny_ref
         probe = smk(work, "-n", *TINY, check=False)
         assert probe.returncode == 0, _describe(probe)
         assert live.wait(timeout=TINY_TIMEOUT) == 0, _tail((tmp_path / "stderr").read_text())
-    finally:
-        if live.poll() is None:
-            os.killpg(live.pid, signal.SIGKILL)
-            live.wait(timeout=30)
-        out.close()
-        err.close()
     got, ref = tables(work, TINY_ROOT), tables(tiny_ref, TINY_ROOT)
     for t in TABLES:
         assert_frames_equal(got[t], ref[t], f"{t} table of the live run")

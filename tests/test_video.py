@@ -43,7 +43,8 @@ def _acts(body, n: int, seed: int = 0) -> np.ndarray:
                               0.0, 1.0)
 
 
-def _trial_file(tmp_path: Path, body, n: int, case: str, with_qpos: bool = True) -> Path:
+def _trial_file(tmp_path: Path, body, n: int, case: str, with_qpos: bool = True,
+                meta: dict | None = None) -> Path:
     """A backward-style trials file of ``n`` steps of babbling on ``body`` (float32 record)."""
     trial = run_open_loop(body, _acts(body, n))
     df = trial_frame(trial, stage=-1, case=case, refinement=-1).with_columns(
@@ -52,7 +53,7 @@ def _trial_file(tmp_path: Path, body, n: int, case: str, with_qpos: bool = True)
         df = df.drop([c for c in df.columns if c.startswith("qpos_")])
     path = tmp_path / f"{case}_trials.parquet"
     io.write_parquet(df, path, {"configuration": "fb1-tac1-multi",
-                                "qpos_joints": {case: list(trial.qpos_joints)}})
+                                "qpos_joints": {case: list(trial.qpos_joints)}, **(meta or {})})
     return path
 
 
@@ -231,6 +232,25 @@ def test_pair_with_plots_and_cursor(settings, bodies, tmp_path, gl):
     cursor_last = np.flatnonzero(red[-1, :, : r.width].any(axis=0))
     assert len(cursor_first) and len(cursor_last)
     assert cursor_last.mean() > cursor_first.mean() + 100  # the cursor moved with time
+
+
+def test_video_job_labels_carry_provenance(cfg, bodies, tmp_path, gl):
+    """A video's .json names the job's code hash and the replayed run's seed and hashes, as a
+    dataset's metadata does."""
+    from g2p.jobs import video_job
+
+    run = {"seed": 7, "config_hash": "run-config", "code_hash": "run-code"}
+    path = _trial_file(tmp_path, bodies["air"], 200, "air", meta=run)
+    out = {k: tmp_path / f"v.{k}" for k in ("mp4", "html", "png", "json")}
+    video_job(cfg, "E2H", "fb1-tac1-multi", "air", None, path, out["mp4"], out["html"],
+              out["png"], out["json"], code="video-code")
+    info = json.loads(out["json"].read_text())
+    assert info["case"] == "air" and info["configuration"] == "fb1-tac1-multi"
+    prov = info["provenance"]
+    assert prov["code_hash"] == "video-code" and prov["seed"] == 7
+    assert prov["run_config_hash"] == "run-config" and prov["run_code_hash"] == "run-code"
+    assert {"config_hash", "packages", "git_commit"} <= set(prov)
+    assert prov["packages"]["mujoco"] == mujoco.__version__
 
 
 def test_command_line(settings, bodies, tmp_path, gl, capsys, config_path):

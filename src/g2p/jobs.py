@@ -317,7 +317,7 @@ def injury_tables_job(cfg: Mapping, forward: str | Path, backward: str | Path,
 
 
 def injury_figures_job(cfg: Mapping, forward: str | Path, tasks: list[str],
-                       out_stems: list[str | Path], code: str | None = None) -> None:
+                       out_stems: list[str | Path]) -> None:
     from g2p.figures import injury_forward_figure
 
     d = _injury_design(cfg)
@@ -357,12 +357,24 @@ def _attempt_refinement(attempt: str) -> int:
     raise ValueError(f"attempt {attempt!r}: expected first, last or r<refinement>")
 
 
+def _video_provenance(cfg: Mapping, trials: str | Path, code: str | None) -> dict:
+    """This job's provenance (``code`` its hash) and the seed and config hash of the run
+    whose record it replays (a stages folder: its first trials file's)."""
+    path = Path(trials)
+    if path.is_dir():
+        path = min(path.glob("stage*/trials.parquet"))
+    run = io.read_meta(path)
+    return io.provenance(config_hash(dict(cfg)), run.get("seed"), code,
+                         run_config_hash=run.get("config_hash"), run_code_hash=run.get("code_hash"))
+
+
 def video_job(cfg: Mapping, curriculum: str, configuration: str, case: str, attempt: str | None,
               trials: str | Path, out_mp4: str | Path, out_html: str | Path,
-              out_png: str | Path, out_info: str | Path) -> None:
+              out_png: str | Path, out_info: str | Path, code: str | None = None) -> None:
     """One trial as MP4, HTML page, filmstrip and its labels: the backward test of ``case``
     (``attempt`` None, ``trials`` the run's backward trials) or an attempt of learning
-    (``trials`` the run's stages folder)."""
+    (``trials`` the run's stages folder). The labels carry the provenance of the trial's
+    record and of this job (its code hash), as a dataset's metadata does."""
     from g2p import video
 
     video.check_gl()
@@ -377,13 +389,13 @@ def video_job(cfg: Mapping, curriculum: str, configuration: str, case: str, atte
     c = video.clip(s, rec, configuration)
     t0 = time.perf_counter()
     n = video.render_clip(s, c, out_mp4, out_html, out_png)
-    video.write_info(out_info, c.info())
+    video.write_info(out_info, {**c.info(), "provenance": _video_provenance(cfg, trials, code)})
     log.info("%s: %d frames in %.1f s", c.title, n, time.perf_counter() - t0)
 
 
 def video_pair_job(cfg: Mapping, what: str, left: Mapping, right: Mapping,
                    out_mp4: str | Path, out_html: str | Path, out_png: str | Path,
-                   out_info: str | Path) -> None:
+                   out_info: str | Path, code: str | None = None) -> None:
     """Two rendered trials side by side, each with one leg's angles under it.
 
     ``left`` / ``right``: ``mp4`` (the rendered trial), ``info`` (its labels, as written by
@@ -405,5 +417,6 @@ def video_pair_job(cfg: Mapping, what: str, left: Mapping, right: Mapping,
     n = video.render_pair(s, clips[0], clips[1], left["mp4"], right["mp4"], out_mp4, out_html,
                           out_png, what)
     video.write_info(out_info, {"left": clips[0].info(), "right": clips[1].info(),
-                                "what": what})
+                                "what": what,
+                                "provenance": _video_provenance(cfg, left["trials"], code)})
     log.info("pair %s | %s: %d frames", clips[0].title, clips[1].title, n)

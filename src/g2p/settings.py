@@ -19,7 +19,7 @@ import dataclasses
 import types
 import typing
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Union, get_args, get_origin, get_type_hints
 
@@ -369,7 +369,6 @@ class Settings:
     paper: Paper
     injury: InjuryStudy  # optional in the config: absent, it is a missing section
     render: Render
-    raw: Mapping[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     def case(self, name: str) -> Case:
         if name not in self.cases:
@@ -474,8 +473,8 @@ def _section(name: str, cfg: Mapping[str, Any]) -> Any:
 def from_config(cfg: Mapping[str, Any]) -> Settings:
     """Typed settings of a validated config, or of the subset of sections a job was given."""
     kwargs = {f.name: (_section(f.name, cfg) if f.name in cfg else _Missing(f.name))
-              for f in dataclasses.fields(Settings) if f.name != "raw"}
-    return Settings(**kwargs, raw=types.MappingProxyType(dict(cfg)))
+              for f in dataclasses.fields(Settings)}
+    return Settings(**kwargs)
 
 
 def load(*paths: str | Path) -> Settings:

@@ -4,5 +4,4 @@ from g2p.jobs import injury_figures_job, job_log
 
 with job_log(snakemake.log[0]):
     injury_figures_job(snakemake.params.cfg, snakemake.input.forward, list(snakemake.params.tasks),
-                       [Path(p).with_suffix("") for p in snakemake.output.png],
-                       code=snakemake.params.code)
+                       [Path(p).with_suffix("") for p in snakemake.output.png])

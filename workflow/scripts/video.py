@@ -4,4 +4,5 @@ w = snakemake.wildcards
 o = snakemake.output
 with job_log(snakemake.log[0]):
     video_job(snakemake.params.cfg, w.curriculum, w.configuration, w.case,
-              getattr(w, "attempt", None), snakemake.input.trials, o.mp4, o.html, o.png, o.info)
+              getattr(w, "attempt", None), snakemake.input.trials, o.mp4, o.html, o.png, o.info,
+              code=snakemake.params.code)

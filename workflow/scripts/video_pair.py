@@ -10,4 +10,5 @@ def side(name):
 
 with job_log(snakemake.log[0]):
     video_pair_job(snakemake.params.cfg, snakemake.params.what, side("left"), side("right"),
-                   o.mp4, o.html, o.png, o.info)
+                   o.mp4, o.html, o.png, o.info,
+                   code=snakemake.params.code)
