@@ -30,10 +30,11 @@ study-slurm: $(STAMP)
 	    $(if $(SBATCH_ACCOUNT),slurm_account=$(SBATCH_ACCOUNT)) \
 	    $(if $(SBATCH_PARTITION),slurm_partition=$(SBATCH_PARTITION)))
 
+# The tests on $(CORES) workers (pytest-xdist): the pipeline tests' shared runs spread over
+# them (tests/conftest.py); `snakemake --lint` is one of the tests.
 test: $(STAMP)
 	$(VENV)/bin/ruff check .
-	$(VENV)/bin/snakemake --lint
-	$(PY) -m pytest
+	$(PY) -m pytest -n $(CORES) --dist loadgroup
 
 # A real single-node SLURM on 127.0.0.1 (installs the Debian packages if missing, starts
 # munged, slurmctld and slurmd by hand, stops them by PID), the tiny preset through

@@ -37,7 +37,9 @@ groups:
 group-components:
   babbling: 12
   run: 20
-# A submission's resources are those of the jobs in it that can run at once, capped by this:
-# at most 4 cores (4 jobs at a time, 6 GB for 4 learn jobs) per submission, so 20 runs take
-# about two minutes in one job of --cpus-per-task=4.
-cores: 4
+# A submission's resources are those of the jobs in it that can run at once, capped by this.
+# The plugin runs a submission's jobs one after another (2.8.0 starts the group's Snakemake with
+# `--jobs 1`; snakemake-executor-plugin-slurm issue #469), so a submission asks for one core
+# and one learn job's memory: more would sit idle. Parallelism comes from the submissions
+# (the full study's 28 of runs can all run at once), each running its 20 runs in turn.
+cores: 1

@@ -74,14 +74,25 @@ if command -v ss >/dev/null; then
     [ -z "$wide" ] || { log "a daemon listens beyond 127.0.0.1: $wide"; exit 1; }
 fi
 
-# 4. the tiny preset through the SLURM profile (the test-only options: no accounting here)
+# 4. the tiny preset through the SLURM profile (the test-only options: no accounting here),
+# and beside it the same preset locally (step 6 compares their tables; the SLURM run mostly
+# waits for status polls, so the two overlap)
+local_dir=$DIR/local_run
+mkdir -p "$local_dir"
+cp -r "$ROOT/Snakefile" "$ROOT/workflow" "$ROOT/config" "$ROOT/profiles" "$local_dir/"
+LOCAL_CMD='cd "$1" && t=$(date +%s) && "$2" --cores "$3" "${@:5}" > "$4/snakemake_local.log" 2>&1 \
+    && echo $(( $(date +%s) - t )) > "$4/local_seconds"'
+setsid bash -c "$LOCAL_CMD" local "$local_dir" "$SNAKEMAKE" "$CPUS" "$DIR" "${TINY[@]}" &
+local_pid=$!
+# its own process group, stopped with this script whatever happens
+trap 'kill -KILL -- "-$local_pid" 2>/dev/null || true' EXIT
 work=$DIR/slurm_run
 mkdir -p "$work"
 cp -r "$ROOT/Snakefile" "$ROOT/workflow" "$ROOT/config" "$ROOT/profiles" "$work/"
 t0=$(date +%s)
 (cd "$work" && "$SNAKEMAKE" --profile profiles/slurm "${TINY[@]}" --slurm-no-account \
     --slurm-status-command squeue --slurm-init-seconds-before-status-checks 5 \
-    --cores "$CPUS" > "$DIR/snakemake_slurm.log" 2>&1) || {
+    > "$DIR/snakemake_slurm.log" 2>&1) || {
     log "snakemake through SLURM failed"; tail -40 "$DIR/snakemake_slurm.log"; exit 1; }
 log "SLURM run: $(( $(date +%s) - t0 )) s"
 
@@ -95,23 +106,21 @@ for id in "${ids[@]}"; do
     if info=$(scontrol show job "$id" 2>/dev/null); then
         grep -q "JobState=COMPLETED" <<<"$info" || { log "job $id: $info"; exit 1; }
         grep -q "BatchHost=localhost" <<<"$info" || { log "job $id not on localhost: $info"; exit 1; }
+        # one core a submission (profiles/slurm: its jobs run one after another)
+        grep -q "NumCPUs=1 " <<<"$info" || { log "job $id asked for more than one core: $info"; exit 1; }
     else  # forgotten by slurmctld MinJobAge (300 s) after it ended: its log still has it
-        grep -q "sched: Allocate JobId=$id NodeList=localhost" "$ctld_log" \
+        grep -q "sched: Allocate JobId=$id NodeList=localhost #CPUs=1 " "$ctld_log" \
             && grep -q "_job_complete: JobId=$id WEXITSTATUS 0" "$ctld_log" \
-            || { log "job $id: no allocation on localhost or no clean exit in $ctld_log"; exit 1; }
+            || { log "job $id: no one-core allocation on localhost or no clean exit in $ctld_log"
+                 exit 1; }
     fi
 done
 log "${#ids[@]} SLURM jobs, all COMPLETED on localhost: ${ids[*]}"
 echo "${#ids[@]}" > "$DIR/n_submissions"
 
-# 6. the same preset locally; the tables must be equal
-local_dir=$DIR/local_run
-mkdir -p "$local_dir"
-cp -r "$ROOT/Snakefile" "$ROOT/workflow" "$ROOT/config" "$ROOT/profiles" "$local_dir/"
-t0=$(date +%s)
-(cd "$local_dir" && "$SNAKEMAKE" --cores "$CPUS" "${TINY[@]}" > "$DIR/snakemake_local.log" 2>&1) \
-    || { log "local run failed"; tail -40 "$DIR/snakemake_local.log"; exit 1; }
-log "local run: $(( $(date +%s) - t0 )) s"
+# 6. the same preset locally (started in step 4); the tables must be equal
+wait "$local_pid" || { log "local run failed"; tail -40 "$DIR/snakemake_local.log"; exit 1; }
+log "local run: $(cat "$DIR/local_seconds") s (beside the SLURM run)"
 "$PY" - "$work" "$local_dir" <<'PYEOF'
 import sys
 from pathlib import Path
