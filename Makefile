@@ -30,11 +30,10 @@ study-slurm: $(STAMP)
 	    $(if $(SBATCH_ACCOUNT),slurm_account=$(SBATCH_ACCOUNT)) \
 	    $(if $(SBATCH_PARTITION),slurm_partition=$(SBATCH_PARTITION)))
 
-# The tests on $(CORES) workers (pytest-xdist): the pipeline tests' shared runs spread over
-# them (tests/conftest.py); `snakemake --lint` is one of the tests.
+# `snakemake --lint` is one of the tests (tests/test_pipeline.py).
 test: $(STAMP)
 	$(VENV)/bin/ruff check .
-	$(PY) -m pytest -n $(CORES) --dist loadgroup
+	$(PY) -m pytest
 
 # A real single-node SLURM on 127.0.0.1 (installs the Debian packages if missing, starts
 # munged, slurmctld and slurmd by hand, stops them by PID), the tiny preset through

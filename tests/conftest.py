@@ -15,21 +15,11 @@ ROOT = Path(__file__).resolve().parents[1]
 CONFIG_PATH = ROOT / "config" / "config.yaml"
 
 
-# The shared runs of test_pipeline.py (module-scoped fixtures): under pytest-xdist
-# (``make test``: ``-n 2 --dist loadgroup``) the tests of one run go to one worker, so each run
-# happens once, and the runs spread over the workers.
-SHARED_RUNS = ("quick_run", "tiny_ref", "injury_run", "code_copy")
-
-
 def pytest_collection_modifyitems(config, items):
-    """Every test in test_pipeline.py runs the real workflow: mark it ``pipeline``, and group
-    it with the other tests of the shared run it uses."""
+    """Every test in test_pipeline.py runs the real workflow: mark it ``pipeline``."""
     for item in items:
         if item.path.name == "test_pipeline.py":
             item.add_marker(pytest.mark.pipeline)
-            run = next((f for f in SHARED_RUNS if f in item.fixturenames), None)
-            if run:
-                item.add_marker(pytest.mark.xdist_group(run))
 
 
 @pytest.fixture(scope="session")
