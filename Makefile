@@ -33,7 +33,7 @@ study-slurm: $(STAMP)
 # `snakemake --lint` is one of the tests (tests/test_pipeline.py).
 test: $(STAMP)
 	$(VENV)/bin/ruff check .
-	$(PY) -m pytest
+	$(PY) -m pytest --durations=25
 
 # A real single-node SLURM on 127.0.0.1 (installs the Debian packages if missing, starts
 # munged, slurmctld and slurmd by hand, stops them by PID), the tiny preset through
