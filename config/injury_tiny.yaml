@@ -9,7 +9,7 @@ task:
   p2p: {duration_s: 2.0}
 learn:
   refinements: 1
-seeds: [0, 1, 2]
+seeds: [0, 1]                # two: the paired tests need a pair
 study:
   tasks: [cyclical]
   configurations:

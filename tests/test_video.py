@@ -214,7 +214,7 @@ def test_body_check_can_fail(settings, gl):
 
 
 def test_pair_with_plots_and_cursor(settings, bodies, tmp_path, gl):
-    path = _trial_file(tmp_path, bodies["floor"], 400, "floor")
+    path = _trial_file(tmp_path, bodies["floor"], 200, "floor")  # 0.5 s
     rec = video.load_recording(path, "floor", stage=-1, refinement=-1)
     a = video.clip(settings, rec, "fb1-tac1-multi")
     b = video.clip(settings, rec, "fb0-tac0-single")
@@ -225,7 +225,7 @@ def test_pair_with_plots_and_cursor(settings, bodies, tmp_path, gl):
                           tmp_path / "pair.html", tmp_path / "pair.png", "test pair")
     frames, _ = video.read_mp4(out)
     r = settings.render
-    assert n == 30 and frames.shape == (30, r.height + r.plot_height, 2 * r.width, 3)
+    assert n == 15 and frames.shape == (15, r.height + r.plot_height, 2 * r.width, 3)
     plots = frames[:, r.height:].astype(int)
     red = (plots[..., 0] > 150) & (plots[..., 1] < 90) & (plots[..., 2] < 90)
     cursor_first = np.flatnonzero(red[0, :, : r.width].any(axis=0))
