@@ -173,6 +173,7 @@ render:
   height: 480
   fps: 30                           # frame i is the recorded state nearest i / fps s
   crf: 23                           # H.264 constant rate factor (lower: larger, sharper)
+  preset: veryfast                  # x264 speed preset: half medium's encoding time, 1 % larger
   camera:                           # tracks the torso: the same framing in every case
     distance: 2.4                   # m from the look-at point
     azimuth_deg: 125                # 90: a side view from the right (-y); more: from the front
@@ -184,7 +185,7 @@ render:
     rgb1: [0.35, 0.38, 0.42]
     rgb2: [0.55, 0.58, 0.62]
   quality:                          # software rendering (llvmpipe): about 6x faster than
-    shadows: true                   # MuJoCo's defaults (4 samples, 28 slices, 4096 shadow map)
+    shadows: false                  # MuJoCo's defaults; shadows: true takes 2.4x the render time
     shadowsize: 1024
     offsamples: 0                   # no multisampling
     numslices: 12

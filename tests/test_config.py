@@ -366,3 +366,6 @@ def test_render_section_is_checked(fresh_cfg):
     bad = copy.deepcopy(fresh_cfg)
     bad["render"]["videos"]["best"] = "fb2-tac1-multi"
     _raises(bad, "render.videos.best", "fb2-tac1-multi")
+    bad = copy.deepcopy(fresh_cfg)
+    bad["render"]["preset"] = "fastest"  # not an x264 preset
+    _raises(bad, "render.preset", "fastest")

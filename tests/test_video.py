@@ -271,3 +271,18 @@ def test_missing_gl_names_packages_and_backends(monkeypatch):
     msg = str(e.value)
     for needle in ("MUJOCO_GL=egl", "MUJOCO_GL=osmesa", "libegl1", "libosmesa6", "nonesuch"):
         assert needle in msg
+
+
+def test_encoder_preset_reaches_x264(tmp_path):
+    """``render.preset`` is what the encoder uses: the slowest and fastest presets give other
+    files from the same frames, and both decode to those frames' count and size."""
+    rng = np.random.default_rng(0)
+    frames = [rng.integers(0, 255, (48, 64, 3), dtype=np.uint8) for _ in range(10)]
+    sizes = {}
+    for preset in ("ultrafast", "veryslow"):
+        out = tmp_path / f"{preset}.mp4"
+        assert video.write_mp4(out, frames, 30, 23, preset) == 10
+        got, fps = video.read_mp4(out)
+        assert got.shape == (10, 48, 64, 3) and fps == FPS
+        sizes[preset] = out.stat().st_size
+    assert sizes["ultrafast"] != sizes["veryslow"]

@@ -320,6 +320,7 @@ class Render:
     height: int
     fps: float
     crf: int
+    preset: str  # x264's speed preset
     camera: Camera
     light_height: float
     floor: Floor

@@ -351,8 +351,10 @@ def replay_frames(model, r: Render, rec: Recording) -> Iterator[np.ndarray]:
 
 # --- files: MP4, HTML, filmstrip ----------------------------------------------------------------
 
-def write_mp4(path: str | Path, frames: Iterable[np.ndarray], fps: float, crf: int) -> int:
-    """H.264 MP4 (yuv420p, one encoder thread) of RGB frames, written atomically; n frames."""
+def write_mp4(path: str | Path, frames: Iterable[np.ndarray], fps: float, crf: int,
+              preset: str = "medium") -> int:
+    """H.264 MP4 (yuv420p, one encoder thread, x264 speed ``preset``) of RGB frames, written
+    atomically; n frames."""
     import imageio_ffmpeg
 
     count = 0
@@ -367,8 +369,8 @@ def write_mp4(path: str | Path, frames: Iterable[np.ndarray], fps: float, crf: i
                     gen = imageio_ffmpeg.write_frames(
                         tmp, (w, h), fps=fps, codec="libx264", quality=None,
                         macro_block_size=2, ffmpeg_log_level="error",
-                        output_params=["-crf", str(crf), "-threads", "1", "-movflags",
-                                       "+faststart", "-f", "mp4"])
+                        output_params=["-crf", str(crf), "-preset", preset, "-threads", "1",
+                                       "-movflags", "+faststart", "-f", "mp4"])
                     gen.send(None)
                 gen.send(np.ascontiguousarray(f, dtype=np.uint8))
                 count += 1
@@ -555,7 +557,7 @@ def render_clip(settings: Settings, c: Clip, mp4: str | Path, html_path: str | P
     r = settings.render
     model = render_model(settings, c.recording.case)
     frames = list(replay_frames(model, r, c.recording))
-    n = write_mp4(mp4, frames, r.fps, r.crf)
+    n = write_mp4(mp4, frames, r.fps, r.crf, r.preset)
     if html_path is not None:
         io.write_text(html_path, html_page(mp4, c.title, _caption(c.title, "One trial.")))
     if png is not None:
@@ -573,7 +575,7 @@ def render_pair(settings: Settings, left: Clip, right: Clip, left_mp4: str | Pat
     strips = (plot_strip(left.recording, r, left.title), plot_strip(right.recording, r,
                                                                        right.title))
     frames = list(pair_frames(a, b, strips, r.fps))
-    n = write_mp4(mp4, frames, r.fps, r.crf)
+    n = write_mp4(mp4, frames, r.fps, r.crf, r.preset)
     title = f"{left.title} | {right.title}"
     if html_path is not None:
         io.write_text(html_path, html_page(mp4, title, _caption(title, what)))

@@ -300,13 +300,15 @@ properties:
   render:
     type: object
     additionalProperties: false
-    required: [width, height, fps, crf, camera, light_height, floor, quality, plot_leg,
+    required: [width, height, fps, crf, preset, camera, light_height, floor, quality, plot_leg,
                plot_height, filmstrip_every_s, filmstrip_width, videos]
     properties:
       width: {$ref: "#/$defs/even_px"}
       height: {$ref: "#/$defs/even_px"}
       fps: {$ref: "#/$defs/pos"}
       crf: {type: integer, minimum: 0, maximum: 51}
+      preset:
+        enum: [ultrafast, superfast, veryfast, faster, fast, medium, slow, slower, veryslow]
       camera:
         type: object
         additionalProperties: false
