@@ -422,12 +422,10 @@ def write_filmstrip(path: str | Path, frames: Sequence[np.ndarray], fps: float, 
                     title: str) -> None:
     """PNG of one frame every ``r.filmstrip_every_s`` s, labelled with its time.
 
-    A picture is ``r.filmstrip_width`` wide (a pair twice that), five pictures a row.
+    A picture is ``r.filmstrip_width`` wide (a pair twice that), five pictures a row. Drawn
+    with Pillow (a fifth of the time matplotlib took, which every video job paid).
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from PIL import Image, ImageDraw, ImageFont
 
     scale = max(1, frames[0].shape[1] // r.width)
     step = max(1, round(r.filmstrip_every_s * fps))
@@ -436,20 +434,23 @@ def write_filmstrip(path: str | Path, frames: Sequence[np.ndarray], fps: float, 
     ncol = min(max(1, 5 // scale), len(thumbs))
     nrow = math.ceil(len(thumbs) / ncol)
     th, tw = thumbs[0].shape[:2]
-    dpi = 100
-    lines = title.count("\n") + 1
-    fig, axes = plt.subplots(nrow, ncol, figsize=(ncol * tw / dpi,
-                                                  nrow * (th + 24) / dpi + 0.2 + 0.2 * lines),
-                             dpi=dpi, squeeze=False)
-    for ax in axes.flat:
-        ax.axis("off")
-    for ax, i, im in zip(axes.flat, picks, thumbs, strict=False):
-        ax.imshow(im)
-        ax.set_title(f"t = {i / fps:.1f} s", fontsize=8)
-    fig.suptitle(title, fontsize=9)
-    fig.tight_layout(pad=0.2)
-    io.atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=dpi))
-    plt.close(fig)
+    pad, label_h, line_h = 4, 18, 17
+    lines = title.split("\n")
+    title_h = line_h * len(lines) + 2 * pad
+    img = Image.new("RGB", (ncol * tw + (ncol + 1) * pad, title_h + nrow * (th + label_h) + pad),
+                    "white")
+    draw = ImageDraw.Draw(img)
+    title_font, label_font = ImageFont.load_default(size=13), ImageFont.load_default(size=11)
+    for k, line in enumerate(lines):
+        draw.text((img.width / 2, pad + line_h * k), line, fill="black", font=title_font,
+                  anchor="ma")
+    for n, (i, im) in enumerate(zip(picks, thumbs, strict=True)):
+        row, col = divmod(n, ncol)
+        x, y = pad + col * (tw + pad), title_h + row * (th + label_h)
+        draw.text((x + tw / 2, y + 2), f"t = {i / fps:.1f} s", fill="black", font=label_font,
+                  anchor="ma")
+        img.paste(Image.fromarray(im), (x, y + label_h))
+    io.atomic_write(path, lambda tmp: img.save(tmp, format="PNG"))
 
 
 # --- pairs: two trials side by side with one leg's angles ---------------------------------------
