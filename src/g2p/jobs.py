@@ -364,8 +364,8 @@ def _video_provenance(cfg: Mapping, trials: str | Path, code: str | None) -> dic
     if path.is_dir():
         path = min(path.glob("stage*/trials.parquet"))
     run = io.read_meta(path)
-    return io.provenance(config_hash(dict(cfg)), run.get("seed"), code,
-                         run_config_hash=run.get("config_hash"), run_code_hash=run.get("code_hash"))
+    return _meta(cfg, run.get("seed"), code, run_config_hash=run.get("config_hash"),
+                 run_code_hash=run.get("code_hash"))
 
 
 def video_job(cfg: Mapping, curriculum: str, configuration: str, case: str, attempt: str | None,

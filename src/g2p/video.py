@@ -352,7 +352,7 @@ def replay_frames(model, r: Render, rec: Recording) -> Iterator[np.ndarray]:
 # --- files: MP4, HTML, filmstrip ----------------------------------------------------------------
 
 def write_mp4(path: str | Path, frames: Iterable[np.ndarray], fps: float, crf: int,
-              preset: str = "medium") -> int:
+              preset: str) -> int:
     """H.264 MP4 (yuv420p, one encoder thread, x264 speed ``preset``) of RGB frames, written
     atomically; n frames."""
     import imageio_ffmpeg
