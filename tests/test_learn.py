@@ -15,7 +15,9 @@ from g2p.body import build, load_case
 from g2p.config import Configuration
 from g2p.controller import load_affine
 from g2p.io import save_npz
+from g2p.layout import JOINT_NAMES
 from g2p.tables import attempts_frame
+from g2p.trial import frame_qpos
 
 SHORT_REFINEMENTS = 1
 SHORT_TASK_S = 1.0
@@ -167,19 +169,21 @@ def test_open_loop_attempt_equals_the_closed_loop(short_cfg, case):
 
 
 def test_backward_records_hold_each_cases_qpos(best_run, short_cfg):
-    """One file holds air (8 coordinates) and floor (12): air's root columns are null."""
+    """One file holds air (no root) and floor (4 root coordinates): air's root columns are
+    null, and each case's full qpos comes back from ``q_*`` and the root's ``qpos_*``."""
     df = attempts_frame(best_run.backward)
     qpos = [c for c in df.columns if c.startswith("qpos_")]
     floor = load_case(short_cfg, "floor")
-    assert qpos == [f"qpos_{i}" for i in range(floor.model.nq)]
+    root = [n for n in floor.qpos_joints if n not in JOINT_NAMES]
+    assert qpos == [f"qpos_{n}" for n in root] and len(root) == floor.model.nq - 8
     air_rows = df.filter(pl.col("case") == "air")
     floor_rows = df.filter(pl.col("case") == "floor")
-    assert air_rows.select(qpos[8:]).null_count().sum_horizontal().item() == len(air_rows) * 4
-    assert air_rows.select(qpos[:8]).null_count().sum_horizontal().item() == 0
+    assert air_rows.select(qpos).null_count().sum_horizontal().item() == len(air_rows) * 4
     assert floor_rows.select(qpos).null_count().sum_horizontal().item() == 0
-    legs = floor.qpos_legs
-    np.testing.assert_array_equal(floor_rows.select(qpos[legs]).to_numpy(),
-                                  best_run.backward[1].trial.q.astype(np.float32))
+    for rows, case in ((air_rows, best_run.backward[0]), (floor_rows, best_run.backward[1])):
+        assert case.case == rows["case"][0]
+        np.testing.assert_array_equal(frame_qpos(rows, case.trial.qpos_joints),
+                                      case.trial.qpos.astype(np.float32))
 
 
 def test_study_steps_count_what_a_run_simulates(best_run, cfg):

@@ -85,11 +85,11 @@ def test_polars_pandas_duckdb_read_the_same_records(attempts, tmp_path):
     con = duckdb.connect()
     duck = pl.from_arrow(con.sql(f"SELECT * FROM read_parquet('{path}')").to_arrow_table())
     assert pol.columns == list(pan.columns) == duck.columns == frame.columns
-    np.testing.assert_array_equal(pol["qpos_5"].to_numpy(), pan["qpos_5"].to_numpy())
+    np.testing.assert_array_equal(pol["qpos_rootz"].to_numpy(), pan["qpos_rootz"].to_numpy())
     np.testing.assert_array_equal(duck.select(DQ_COLS).to_numpy(), frame.select(DQ_COLS).to_numpy())
-    # air has 8 coordinates, the floor 12: duckdb sees air's root columns as NULL
-    n_null = con.execute(f"SELECT count(*) FROM read_parquet('{path}') WHERE qpos_11 IS NULL "
-                         "AND \"case\" = 'air'").fetchone()[0]
+    # air has no root, the floor 4 root coordinates: duckdb sees air's as NULL
+    n_null = con.execute(f"SELECT count(*) FROM read_parquet('{path}') "
+                         "WHERE qpos_root_roll IS NULL AND \"case\" = 'air'").fetchone()[0]
     assert n_null == len(back.trial)
     meta = con.execute(f"SELECT value FROM parquet_kv_metadata('{path}') WHERE key = 'g2p'"
                        ).fetchone()[0]

@@ -243,14 +243,19 @@ def test_qpos_joints_name_every_index(bodies, case):
 
 
 def test_trial_file_carries_qpos_and_joint_names(floor_babble, bodies, tmp_path):
+    """The record stores each qpos coordinate once: the legs as q_*, the root as qpos_<joint>."""
     _, trial = floor_babble
     write_trial(trial, tmp_path / "t.parquet", {"seed": 3}, "floor")
     df = pl.read_parquet(tmp_path / "t.parquet")
-    nq = bodies["floor"].model.nq
-    assert [c for c in df.columns if c.startswith("qpos_")] == [f"qpos_{i}" for i in range(nq)]
-    assert all(df[f"qpos_{i}"].dtype == pl.Float32 for i in range(nq))
-    np.testing.assert_array_equal(df["qpos_5"].to_numpy(), trial.qpos[:, 5].astype(np.float32))
+    names = bodies["floor"].qpos_joints
+    assert [c for c in df.columns if c.startswith("qpos_")] == [
+        "qpos_rootx", "qpos_rootz", "qpos_root_pitch", "qpos_root_roll"]
+    assert all(df[c].dtype == pl.Float32 for c in df.columns if c.startswith("qpos_"))
+    k = names.index("root_pitch")
+    np.testing.assert_array_equal(df["qpos_root_pitch"].to_numpy(),
+                                  trial.qpos[:, k].astype(np.float32))
     meta = read_meta(tmp_path / "t.parquet")
-    assert meta["qpos_joints"] == {"floor": list(bodies["floor"].qpos_joints)}
+    assert meta["qpos_joints"] == {"floor": list(names)}
     back = read_trial(tmp_path / "t.parquet")
+    assert back.qpos_joints == names
     np.testing.assert_array_equal(back.qpos, trial.qpos.astype(np.float32))

@@ -15,7 +15,7 @@ import numpy as np
 import polars as pl
 
 from g2p.layout import DDQ_COLS, Q_COLS
-from g2p.trial import qpos_cols, trial_frame
+from g2p.trial import root_qpos, trial_frame
 
 if TYPE_CHECKING:  # the schemas need no simulator
     from g2p.perform import Attempt
@@ -81,19 +81,18 @@ def stage_backward_frame(backward: pl.DataFrame, stage: int, case: str) -> pl.Da
 def attempts_frame(attempts: Sequence[Attempt]) -> pl.DataFrame:
     """Per-step records of several attempts, with the desired angles beside the measured.
 
-    Cases with fewer generalized coordinates (``air``) get null ``qpos_*`` columns where
-    the others have them, so that one file holds every case (``g2p.trial``). The joint
-    accelerations are left out: they are the forward difference of ``dq_*``
-    (``trial.derived_ddq``; the inverse map's training reads them from the babbling files and
-    from the attempts in memory, never from these records).
+    Cases without a root (``air``) get null ``qpos_*`` columns where the others have them, so
+    that one file holds every case (``g2p.trial``). The joint accelerations are left out:
+    they are the forward difference of ``dq_*`` (``trial.derived_ddq``; the inverse map's
+    training reads them from the babbling files and from the attempts in memory, never from
+    these records).
     """
-    nq = max(a.trial.qpos.shape[1] for a in attempts)
+    roots = list(dict.fromkeys(c for a in attempts for _, c in root_qpos(a.trial.qpos_joints)))
     frames = []
     for a in attempts:
         df = trial_frame(a.trial, stage=a.stage, case=a.case, refinement=a.refinement)
         des = {f"qdes_{c[2:]}": a.target.q[:, i].astype(np.float32)
                for i, c in enumerate(Q_COLS)}
-        pad = {c: pl.lit(None, dtype=pl.Float32)
-               for c in qpos_cols(nq)[a.trial.qpos.shape[1]:]}
+        pad = {c: pl.lit(None, dtype=pl.Float32) for c in roots if c not in df.columns}
         frames.append(df.drop(DDQ_COLS).with_columns(**pad, **des))
     return pl.concat(frames)

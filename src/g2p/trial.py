@@ -5,14 +5,15 @@ test's inputs) do not import the simulator.
 
 The dataset has one row per step: ``time`` (float64, s), then float32 columns ``q_*``,
 ``dq_*``, ``ddq_*`` (8 leg joints, ``layout.JOINT_NAMES`` order), ``touch_*`` (4 feet),
-``act_*`` (12 muscles), then ``qpos_0`` ... ``qpos_{nq-1}``: the full generalized position
-``MjData.qpos`` of the case's model before the step (root joints included on the floor), so a
-viewer can replay the trial by setting ``qpos`` and calling ``mj_forward``. ``nq`` depends on
-the case (8 in ``air``, whose root is fixed; 12 on the floor: ``rootx``, ``rootz``,
-``root_pitch``, ``root_roll``, then the 8 leg joints). Which joint each index belongs to is in
-the provenance metadata (``g2p.io.read_meta(path)``) under ``qpos_joints``: a mapping case ->
-list of joint names, one per qpos index (``name[k]`` for a joint with several coordinates). In a
-file holding several cases, the ``qpos_*`` columns a case does not have are null.
+``act_*`` (12 muscles), then one ``qpos_<joint>`` column per coordinate of ``MjData.qpos``
+(before the step) that is not a leg joint: on the floor ``qpos_rootx``, ``qpos_rootz``,
+``qpos_root_pitch``, ``qpos_root_roll``; none in ``air``, whose root is fixed. With ``q_*`` they
+are the full generalized position, stored once: ``frame_qpos(df, joints)`` rebuilds it in
+MuJoCo's order, so a viewer can replay the trial by setting ``qpos`` and calling
+``mj_forward``. Which joint each qpos index belongs to is in the provenance metadata
+(``g2p.io.read_meta(path)``) under ``qpos_joints``: a mapping case -> list of joint names, one
+per qpos index (``name[k]`` for a joint with several coordinates). In a file holding several
+cases, the ``qpos_*`` columns a case does not have are null.
 """
 
 from __future__ import annotations
@@ -25,16 +26,35 @@ import numpy as np
 import polars as pl
 
 from g2p import io
-from g2p.layout import ACT_COLS, DDQ_COLS, DQ_COLS, Q_COLS, TOUCH_COLS, TRIAL_COLS
+from g2p.layout import ACT_COLS, DDQ_COLS, DQ_COLS, JOINT_NAMES, Q_COLS, TOUCH_COLS, TRIAL_COLS
 
 QPOS_PREFIX = "qpos_"
 #: Provenance key: case -> joint name per qpos index.
 QPOS_META_KEY = "qpos_joints"
 
 
-def qpos_cols(nq: int) -> tuple[str, ...]:
-    """The full generalized position's columns, ``qpos_0`` ... ``qpos_{nq-1}``."""
-    return tuple(f"{QPOS_PREFIX}{i}" for i in range(nq))
+def qpos_column(joint: str) -> str:
+    """The column holding the qpos coordinate named ``joint``: a leg joint's is its ``q_*``
+    (recorded once), any other (the root's) is ``qpos_<joint>``."""
+    return f"q_{joint}" if joint in JOINT_NAMES else f"{QPOS_PREFIX}{joint}"
+
+
+def root_qpos(joints: Sequence[str]) -> list[tuple[int, str]]:
+    """(qpos index, column) of the coordinates that are not leg joints, in qpos order."""
+    return [(i, qpos_column(n)) for i, n in enumerate(joints) if n not in JOINT_NAMES]
+
+
+def frame_qpos(df: pl.DataFrame, joints: Sequence[str]) -> np.ndarray:
+    """(rows, nq) float64 full generalized position from a record's ``q_*`` and ``qpos_*``
+    columns, in the order ``joints`` (the file's ``qpos_joints`` entry of the case).
+
+    Raises KeyError naming the missing columns.
+    """
+    cols = [qpos_column(n) for n in joints]
+    missing = [c for c in cols if c not in df.columns]
+    if missing:
+        raise KeyError(f"no column {', '.join(missing)}")
+    return df.select(cols).to_numpy().astype(np.float64)
 
 
 @dataclass
@@ -77,19 +97,12 @@ def trial_frame(trial: Trial, **labels) -> pl.DataFrame:
     """A trial's per-step record as a table (float32 signals), with constant label columns."""
     cols = {k: v.astype(np.float32) for k, v in trial.columns().items()}
     cols["time"] = trial.time.astype(np.float64)
-    cols.update({c: trial.qpos[:, i].astype(np.float32)
-                 for i, c in enumerate(qpos_cols(trial.qpos.shape[1]))})
+    cols.update({c: trial.qpos[:, i].astype(np.float32) for i, c in root_qpos(trial.qpos_joints)})
     df = pl.DataFrame(cols)
     if labels:
         df = df.with_columns([pl.lit(v).alias(k) for k, v in labels.items()]).select(
             [*labels, *cols])
     return df
-
-
-def frame_qpos_cols(df: pl.DataFrame) -> list[str]:
-    """The ``qpos_*`` columns of a dataset, in index order."""
-    return sorted((c for c in df.columns if c.startswith(QPOS_PREFIX)),
-                  key=lambda c: int(c[len(QPOS_PREFIX):]))
 
 
 def derived_ddq(df: pl.DataFrame, dt: float,
@@ -109,17 +122,19 @@ def derived_ddq(df: pl.DataFrame, dt: float,
     return df.with_columns(exprs)
 
 
-def trial_from_frame(df: pl.DataFrame) -> Trial:
-    """Rebuild a Trial from its dataset (as written by ``trial_frame``, one case)."""
+def trial_from_frame(df: pl.DataFrame, qpos_joints: Sequence[str] = ()) -> Trial:
+    """Rebuild a Trial from its dataset (as written by ``trial_frame``, one case); its
+    generalized position needs the case's ``qpos_joints`` (empty: no qpos)."""
 
     def arr(cols):
         if not cols:
             return np.zeros((len(df), 0))
         return df.select(cols).to_numpy().astype(np.float64)
 
+    qpos = frame_qpos(df, qpos_joints) if qpos_joints else np.zeros((len(df), 0))
     return Trial(time=df["time"].to_numpy(), q=arr(Q_COLS), dq=arr(DQ_COLS), ddq=arr(DDQ_COLS),
                  touch=arr(TOUCH_COLS), act=arr(ACT_COLS), torso_z=np.zeros(len(df)),
-                 qpos=arr(frame_qpos_cols(df)), qpos_joints=())
+                 qpos=qpos, qpos_joints=tuple(qpos_joints))
 
 
 def write_trial(trial: Trial, path: str | Path, meta: dict, case: str) -> None:
@@ -128,4 +143,6 @@ def write_trial(trial: Trial, path: str | Path, meta: dict, case: str) -> None:
 
 
 def read_trial(path: str | Path) -> Trial:
-    return trial_from_frame(io.read_parquet(path))
+    """A one-case trial file (babbling), its generalized position included."""
+    joints = list((io.read_meta(path).get(QPOS_META_KEY) or {}).values())
+    return trial_from_frame(io.read_parquet(path), joints[0] if len(joints) == 1 else ())

@@ -37,6 +37,7 @@ import polars as pl
 from g2p import io
 from g2p.layout import JOINT_NAMES, LEGS, Q_COLS
 from g2p.settings import Render, Settings
+from g2p.trial import QPOS_META_KEY, frame_qpos
 
 #: Debian packages each ``MUJOCO_GL`` backend needs (``egl`` is the default here).
 GL_PACKAGES = {
@@ -45,7 +46,6 @@ GL_PACKAGES = {
     "glfw": "libglfw3 libgl1 (and an X display)",
 }
 QDES_COLS: tuple[str, ...] = tuple(f"qdes_{n}" for n in JOINT_NAMES)
-_QPOS = "qpos_"
 
 
 class RenderUnavailable(RuntimeError):
@@ -206,16 +206,24 @@ class Recording:
         return math.degrees(rmse(self.qdes, self.q, error_window))
 
 
-def _qpos_columns(df: pl.DataFrame, meta: dict, case: str, path: str) -> list[str]:
-    cols = sorted((c for c in df.columns if c.startswith(_QPOS) and c[len(_QPOS):].isdigit()),
-                  key=lambda c: int(c[len(_QPOS):]))
-    if not cols:
-        raise ReplayError(f"trial file {path} has no generalized positions (columns "
-                          f"{_QPOS}0, {_QPOS}1, ...): it cannot be replayed. It was written "
+def _qpos(sel: pl.DataFrame, meta: dict, case: str, path: str) -> np.ndarray:
+    """The recorded generalized positions of ``case``, rebuilt from ``q_*`` and the root's
+    ``qpos_*`` in the order the file's ``qpos_joints`` names."""
+    names = (meta.get(QPOS_META_KEY) or {}).get(case)
+    if names is None:
+        raise ReplayError(f"trial file {path} names no generalized positions for case {case!r} "
+                          f"(metadata {QPOS_META_KEY!r}): it cannot be replayed. It was written "
                           "before the records held them; rerun the job that made it")
-    names = (meta.get("qpos_joints") or {}).get(case)
-    nq = len(names) if names is not None else sum(df[c].null_count() == 0 for c in cols)
-    return cols[:nq]
+    try:
+        qpos = frame_qpos(sel, names)
+    except KeyError as e:
+        raise ReplayError(f"trial file {path}, case {case!r}: {e.args[0]}: it cannot be "
+                          "replayed (written in an older record format?); rerun the job that "
+                          "made it") from None
+    if not np.isfinite(qpos).all():
+        raise ReplayError(f"trial file {path}: case {case!r} has missing or non-finite "
+                          "generalized positions")
+    return qpos
 
 
 def load_recording(path: str | Path, case: str, stage: int | None = None,
@@ -246,11 +254,7 @@ def load_recording(path: str | Path, case: str, stage: int | None = None,
         found = (df.select(sorted(has)).unique().sort(sorted(has)).rows() if has else [])
         raise ReplayError(f"trial file {path} has no trial of case {case!r} with stage "
                           f"{stage}, refinement {refinement}; it holds {sorted(has)}: {found}")
-    cols = _qpos_columns(sel, meta, case, path)
-    qpos = sel.select(cols).to_numpy().astype(np.float64)
-    if not np.isfinite(qpos).all():
-        raise ReplayError(f"trial file {path}: case {case!r} has missing or non-finite "
-                          "generalized positions")
+    qpos = _qpos(sel, meta, case, path)
     qdes = (sel.select(QDES_COLS).to_numpy().astype(np.float64)
             if all(c in sel.columns for c in QDES_COLS) else None)
     return Recording(path=path, case=case,
