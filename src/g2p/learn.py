@@ -208,13 +208,17 @@ def run_curriculum(settings: Settings, curriculum: str, task: str, conf: Configu
     model = new_model(settings, conf, scale, seed, curriculum, task)
     data = Dataset()
     forward: list[Attempt] = []
+    ref = None  # the reference on the data so far, fitted once per stage when asked for
     for stage, (body, k) in enumerate(zip(bodies, reps, strict=True)):
         attempts = learn_case(settings, body, model, data, conf, task, stage, seed,
                               babblings[stage_key(body.case, k)], timing, repeat=k)
         forward += attempts
+        ref = None
         if on_stage is not None:
-            on_stage(stage, body.case, attempts, model, reference_map(model, data))
-    ref = reference_map(model, data)
+            ref = reference_map(model, data)
+            on_stage(stage, body.case, attempts, model, ref)
+    if ref is None:  # the last stage's reference is the run's: same rows, same structure
+        ref = reference_map(model, data)
     back, ref_back = [], []
     if backward_test:
         t0 = time.perf_counter()
