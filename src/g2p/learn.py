@@ -213,7 +213,6 @@ def run_curriculum(settings: Settings, curriculum: str, task: str, conf: Configu
         attempts = learn_case(settings, body, model, data, conf, task, stage, seed,
                               babblings[stage_key(body.case, k)], timing, repeat=k)
         forward += attempts
-        ref = None
         if on_stage is not None:
             ref = reference_map(model, data)
             on_stage(stage, body.case, attempts, model, ref)
