@@ -148,6 +148,32 @@ def test_frame_rows_are_the_nearest_recorded_states():
     assert len(video.frame_rows(np.arange(400) * 0.0025, FPS)) == 30  # 1 s
 
 
+def test_pair_frames_stream_and_hold_the_shorter_side():
+    """A pair is composed one frame at a time from two streams (a pair job never holds a
+    trial); the shorter side holds its last picture, and an empty side is an error."""
+    strip = video.Strip(np.zeros((4, 3, 3), np.uint8), 0.0, 2.0, 0.0, 1.0, 0, 4)
+
+    def side(n, value):
+        yield from (np.full((2, 3, 3), value + i, np.uint8) for i in range(n))
+
+    frames = list(video.pair_frames(side(3, 10), side(5, 100), (strip, strip), fps=2.0))
+    assert len(frames) == 5
+    assert [f[0, 0, 0] for f in frames] == [10, 11, 12, 12, 12]  # left holds its last
+    assert [f[0, 3, 0] for f in frames] == [100, 101, 102, 103, 104]
+    assert frames[0].shape == (2 + 4, 6, 3)
+    with pytest.raises(ValueError, match="no frames"):
+        list(video.pair_frames(side(0, 0), side(2, 0), (strip, strip), fps=2.0))
+
+
+def test_filmstrip_keeps_every_step_th_frame_while_passing_all():
+    kept: list = []
+    frames = [np.full((1, 1, 3), i, np.uint8) for i in range(7)]
+    passed = list(video.keep_filmstrip(iter(frames), 3, kept))
+    assert [int(f[0, 0, 0]) for f in passed] == list(range(7))
+    assert [i for i, _ in kept] == [0, 3, 6]
+    assert all(int(f[0, 0, 0]) == i for i, f in kept)
+
+
 def test_report_labels_name_configuration_case_and_error(tmp_path):
     info = {"configuration": "fb1-tac1-multi", "case": "floor", "trial": "backward test",
             "stage": -1, "refinement": -1, "rmse_deg": 1.664}

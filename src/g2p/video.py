@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import base64
 import html
+import itertools
 import json
 import math
 import os
@@ -388,15 +389,22 @@ def write_mp4(path: str | Path, frames: Iterable[np.ndarray], fps: float, crf: i
     return count
 
 
-def read_mp4(path: str | Path) -> tuple[np.ndarray, float]:
-    """(frames (n, height, width, 3) uint8, fps) of a video file."""
+def iter_mp4(path: str | Path) -> tuple[Iterator[np.ndarray], float]:
+    """(frames one at a time, each (height, width, 3) uint8; fps) of a video file: a pair
+    job decodes its two trials as it composes, never holding a whole trial."""
     import imageio_ffmpeg
 
     reader = imageio_ffmpeg.read_frames(str(path))
     meta = next(reader)
     w, h = meta["size"]
-    frames = [np.frombuffer(b, dtype=np.uint8).reshape(h, w, 3) for b in reader]
-    return np.stack(frames), float(meta["fps"])
+    return (np.frombuffer(b, dtype=np.uint8).reshape(h, w, 3) for b in reader), float(
+        meta["fps"])
+
+
+def read_mp4(path: str | Path) -> tuple[np.ndarray, float]:
+    """(frames (n, height, width, 3) uint8, fps) of a video file."""
+    frames, fps = iter_mp4(path)
+    return np.stack(list(frames)), fps
 
 
 def html_page(mp4: str | Path, title: str, caption: str) -> str:
@@ -422,19 +430,35 @@ def _thumbnail(frame: np.ndarray, width: int) -> np.ndarray:
     return small[rows][:, cols].astype(np.uint8)
 
 
-def write_filmstrip(path: str | Path, frames: Sequence[np.ndarray], fps: float, r: Render,
-                    title: str) -> None:
-    """PNG of one frame every ``r.filmstrip_every_s`` s, labelled with its time.
+def filmstrip_step(fps: float, r: Render) -> int:
+    """Frames between two pictures of the filmstrip (one every ``r.filmstrip_every_s`` s)."""
+    return max(1, round(r.filmstrip_every_s * fps))
+
+
+def keep_filmstrip(frames: Iterable[np.ndarray], step: int,
+                   kept: list[tuple[int, np.ndarray]]) -> Iterator[np.ndarray]:
+    """Pass ``frames`` through, appending (index, frame) of every ``step``-th to ``kept``:
+    the filmstrip's pictures are kept while the MP4 is written, not the whole trial."""
+    for i, f in enumerate(frames):
+        if i % step == 0:
+            kept.append((i, f))
+        yield f
+
+
+def write_filmstrip(path: str | Path, picks: Sequence[tuple[int, np.ndarray]], fps: float,
+                    r: Render, title: str) -> None:
+    """PNG of the frames ``picks`` ((frame index, picture), one every ``r.filmstrip_every_s``
+    s: ``keep_filmstrip``), each labelled with its time.
 
     A picture is ``r.filmstrip_width`` wide (a pair twice that), five pictures a row. Drawn
     with Pillow (a fifth of the time matplotlib took, which every video job paid).
     """
     from PIL import Image, ImageDraw, ImageFont
 
-    scale = max(1, frames[0].shape[1] // r.width)
-    step = max(1, round(r.filmstrip_every_s * fps))
-    picks = list(range(0, len(frames), step))
-    thumbs = [_thumbnail(frames[i], r.filmstrip_width * scale) for i in picks]
+    if not picks:
+        raise ValueError(f"no frames for the filmstrip {path}")
+    scale = max(1, picks[0][1].shape[1] // r.width)
+    thumbs = [_thumbnail(f, r.filmstrip_width * scale) for _, f in picks]
     ncol = min(max(1, 5 // scale), len(thumbs))
     nrow = math.ceil(len(thumbs) / ncol)
     th, tw = thumbs[0].shape[:2]
@@ -448,7 +472,7 @@ def write_filmstrip(path: str | Path, frames: Sequence[np.ndarray], fps: float, 
     for k, line in enumerate(lines):
         draw.text((img.width / 2, pad + line_h * k), line, fill="black", font=title_font,
                   anchor="ma")
-    for n, (i, im) in enumerate(zip(picks, thumbs, strict=True)):
+    for n, ((i, _), im) in enumerate(zip(picks, thumbs, strict=True)):
         row, col = divmod(n, ncol)
         x, y = pad + col * (tw + pad), title_h + row * (th + label_h)
         draw.text((x + tw / 2, y + 2), f"t = {i / fps:.1f} s", fill="black", font=label_font,
@@ -511,12 +535,19 @@ def plot_strip(rec: Recording, r: Render, title: str) -> Strip:
     return Strip(image, float(x0), float(x1), t0, t1, int(h - yt), int(h - yb))
 
 
-def pair_frames(left: np.ndarray, right: np.ndarray, strips: tuple[Strip, Strip],
-                fps: float) -> Iterator[np.ndarray]:
-    """Frames of two videos side by side, each over its plot with a cursor at the frame."""
-    n = max(len(left), len(right))
-    for i in range(n):
-        a, b = left[min(i, len(left) - 1)], right[min(i, len(right) - 1)]
+def pair_frames(left: Iterable[np.ndarray], right: Iterable[np.ndarray],
+                strips: tuple[Strip, Strip], fps: float) -> Iterator[np.ndarray]:
+    """Frames of two videos side by side, each over its plot with a cursor at the frame; the
+    shorter one holds its last picture. Streams: one frame of each side at a time."""
+    left, right = iter(left), iter(right)
+    a = b = None
+    for i in itertools.count():
+        na, nb = next(left, None), next(right, None)
+        if na is None and nb is None:
+            return
+        a, b = (a if na is None else na), (b if nb is None else nb)
+        if a is None or b is None:
+            raise ValueError("one side of a pair has no frames")
         t = i / fps
         top = np.hstack([a, b])
         bottom = np.hstack([strips[0].with_cursor(min(t, strips[0].t1)),
@@ -561,12 +592,14 @@ def render_clip(settings: Settings, c: Clip, mp4: str | Path, html_path: str | P
     """One trial as MP4, and optionally its HTML page and filmstrip; returns the frame count."""
     r = settings.render
     model = render_model(settings, c.recording.case)
-    frames = list(replay_frames(model, r, c.recording))
+    picks: list[tuple[int, np.ndarray]] = []
+    frames = keep_filmstrip(replay_frames(model, r, c.recording), filmstrip_step(r.fps, r),
+                            picks)
     n = write_mp4(mp4, frames, r.fps, r.crf, r.preset)
     if html_path is not None:
         io.write_text(html_path, html_page(mp4, c.title, _caption(c.title, "One trial.")))
     if png is not None:
-        write_filmstrip(png, frames, r.fps, r, c.title)
+        write_filmstrip(png, picks, r.fps, r, c.title)
     return n
 
 
@@ -575,17 +608,18 @@ def render_pair(settings: Settings, left: Clip, right: Clip, left_mp4: str | Pat
                 png: str | Path | None, what: str) -> int:
     """Two rendered trials side by side, each over its leg plot with a moving cursor."""
     r = settings.render
-    a, fps_a = read_mp4(left_mp4)
-    b, _ = read_mp4(right_mp4)
     strips = (plot_strip(left.recording, r, left.title), plot_strip(right.recording, r,
                                                                        right.title))
-    frames = list(pair_frames(a, b, strips, r.fps))
+    a, _ = iter_mp4(left_mp4)
+    b, _ = iter_mp4(right_mp4)
+    picks: list[tuple[int, np.ndarray]] = []
+    frames = keep_filmstrip(pair_frames(a, b, strips, r.fps), filmstrip_step(r.fps, r), picks)
     n = write_mp4(mp4, frames, r.fps, r.crf, r.preset)
     title = f"{left.title} | {right.title}"
     if html_path is not None:
         io.write_text(html_path, html_page(mp4, title, _caption(title, what)))
     if png is not None:
-        write_filmstrip(png, frames, r.fps, r, title.replace(" | ", "\n"))
+        write_filmstrip(png, picks, r.fps, r, title.replace(" | ", "\n"))
     return n
 
 
