@@ -129,6 +129,12 @@ learn:
 # Seeds of the derived random streams (babbling per case, scaling babbling, nets, p2p targets)
 seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13]
 
+# How the runs are packed into jobs; nothing here changes a result (no job's params hold it).
+jobs:
+  seeds_per_job: 7                  # the seeds one learning / backward job runs in turn, in one
+                                    # process (seed s in chunk s // 7): start-up paid once per
+                                    # chunk; 1 on a cluster for the most parallel jobs (README)
+
 curricula:
   E2H: [air, floor, light, heavy]
   H2E: [heavy, light, floor, air]

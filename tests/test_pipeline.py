@@ -28,6 +28,7 @@ import pytest
 
 from g2p.config import configurations, load
 from g2p.io import read_meta
+from g2p.jobs import chunk_rule
 from g2p.settings import load as settings_load
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -158,13 +159,23 @@ def assert_frames_equal(a: pl.DataFrame, b: pl.DataFrame, what: str) -> None:
         pytest.fail(f"{what}: data differ; rows present on one side only:\n{diff}")
 
 
+CHUNK_RULE = re.compile(r"^(learn|backward|stage_backward)_seeds?(\d+)(?:to(\d+))?$")
+
+
 def dry_run_jobs(output: str) -> list[tuple[str, dict[str, str]]]:
-    """(rule, wildcards) of every job a non-quiet ``snakemake -n`` lists."""
+    """(rule, wildcards) of every job a non-quiet ``snakemake -n`` lists (a dry run shows the
+    jobs of a group, as the learning and backward rules' `run`, indented). A chunk rule
+    (``learn_seeds0to6``, g2p.jobs.chunk_rule) is listed by its stage (``learn``) with the
+    seed range it covers as ``seeds`` (``0-6``)."""
     jobs: list[tuple[str, dict[str, str]]] = []
     for line in output.splitlines():
-        m = re.match(r"^(?:local)?rule (\w+):\s*$", line)
+        m = re.match(r"^\s*(?:local)?rule (\w+):\s*$", line)  # indented: in a group
         if m:
-            jobs.append((m.group(1), {}))
+            c = CHUNK_RULE.match(m.group(1))
+            if c:
+                jobs.append((c.group(1), {"seeds": f"{c.group(2)}-{c.group(3) or c.group(2)}"}))
+            else:
+                jobs.append((m.group(1), {}))
             continue
         m = re.match(r"^\s+wildcards: (.*)$", line)
         if m and jobs:
@@ -186,7 +197,13 @@ def study_grid(workdir: Path, *configfiles: str) -> dict:
         "all_cases": sorted({c for cur in curricula for c in cfg["curricula"][cur]}),
         "refinements": cfg["learn"]["refinements"],
         "root": Path(cfg["results_root"]),
+        "seeds_per_job": cfg["jobs"]["seeds_per_job"],
     }
+
+
+def learn_rule(grid: dict, seed: int) -> str:
+    """The name of the rule whose job learns ``seed``'s runs (its chunk of seeds)."""
+    return chunk_rule("learn", seed, grid["seeds_per_job"])
 
 
 def run_dirs(workdir: Path, grid: dict):
@@ -372,8 +389,11 @@ def test_dry_run_after_finished_run_is_empty(quick_run):
 def test_extra_seed_dry_run_lists_only_new_seed(quick_run, quick_grid):
     # `--config seeds=[0,1,2,3]` does not work: Snakemake parses the list items as strings
     # (YAML BaseLoader) and the schema wants integers, so the new seed list is a configfile.
+    # The new seed opens a chunk of its own (seed // seeds_per_job): a seed added to an
+    # existing chunk reruns that chunk's learning and backward jobs (g2p.jobs.seed_chunks).
     g = quick_grid
-    new = max(g["seeds"]) + 1
+    k = g["seeds_per_job"]
+    new = (max(g["seeds"]) // k + 1) * k
     extra = quick_run / "config" / "test_extra_seed.yaml"
     extra.write_text(f"seeds: {[*g['seeds'], new]}\n")
     try:
@@ -388,8 +408,11 @@ def test_extra_seed_dry_run_lists_only_new_seed(quick_run, quick_grid):
     assert rules == per_seed | aggregate, f"rules listed: {sorted(rules)}"
     old = [(r, w) for r, w in jobs if "seed" in w and w["seed"] != str(new)]
     assert not old, f"jobs for existing seeds listed: {old}"
-    no_seed = [(r, w) for r, w in jobs if r in per_seed and "seed" not in w]
-    assert not no_seed, f"per-seed jobs without a seed wildcard: {no_seed}"
+    chunk = f"{new}-{new + k - 1}"
+    old_chunks = [(r, w) for r, w in jobs if "seeds" in w and w["seeds"] != chunk]
+    assert not old_chunks, f"jobs of existing seed chunks listed: {old_chunks}"
+    no_seed = [(r, w) for r, w in jobs if r in per_seed and not {"seed", "seeds"} & set(w)]
+    assert not no_seed, f"per-seed jobs without a seed or seed chunk: {no_seed}"
     counts = {r: sum(1 for j, _ in jobs if j == r) for r in rules}
     n_runs = len(g["curricula"]) * len(g["tasks"]) * len(g["configurations"])
     assert counts["babble"] == len(g["all_cases"]), counts
@@ -412,10 +435,11 @@ def test_rerun_of_learn_job_is_identical(quick_run, quick_grid, tmp_path):
                                     sorted((rdir / "stages").glob("*/trials.parquet"))))}
     meta_before = read_meta(rdir / "forward.parquet")
     mtime = (rdir / "forward.parquet").stat().st_mtime_ns
-    proc = smk(work, *CORES, "--forcerun", "learn", *QUICK, "--", str(rel / "forward.parquet"),
+    rule = learn_rule(quick_grid, seed)
+    proc = smk(work, *CORES, "--forcerun", rule, *QUICK, "--", str(rel / "forward.parquet"),
                timeout=TINY_TIMEOUT)
     ran = re.findall(r"^(?:local)?rule (\w+):", proc.stderr + proc.stdout, re.M)
-    assert ran == ["learn"], f"expected exactly the learn job to run, got {ran}"
+    assert ran == [rule], f"expected exactly the learn job of its chunk to run, got {ran}"
     assert (rdir / "forward.parquet").stat().st_mtime_ns != mtime, "learn job did not rerun"
     for f, df in before.items():
         assert_frames_equal(pl.read_parquet(rdir / f), df, f"{rel / f} after rerun")
@@ -521,7 +545,7 @@ def test_corrupted_babbling_fails_learn_naming_file(tiny_ref, tmp_path):
     with open(work / bad, "r+b") as f:
         f.truncate(size // 2)
     target = rdir.relative_to(work) / "forward.parquet"
-    proc = smk(work, "--cores", "1", "--forcerun", "learn", *TINY, "--", str(target),
+    proc = smk(work, "--cores", "1", "--forcerun", learn_rule(grid, seed), *TINY, "--", str(target),
                timeout=TINY_TIMEOUT, check=False)
     assert proc.returncode != 0, f"learn succeeded on a truncated input\n{_describe(proc)}"
     log = work / TINY_ROOT / "logs" / "learn" / cur / task / conf.name / f"seed{seed}.log"

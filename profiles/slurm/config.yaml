@@ -18,17 +18,17 @@ latency-wait: 60
 # (job groups apply only to cluster execution): the plugin polls job status with a growing
 # back-off (about 10 s more after each poll where nothing finished), and each submission
 # waits in the queue and starts Python on its own. A group's connected pieces are its
-# components: group-components puts that many into one submission. The full study
-# (1,215 jobs) makes 37 submissions: 7 of babbling (84 jobs, 12 each), 28 of runs (20 runs'
-# learn and backward jobs each), 1 for the audit (4 cases and the table) and 1 for the
+# components: group-components puts that many into one submission. The learning and backward
+# rules (one per chunk of seeds, config `jobs.seeds_per_job`) name their group `run`
+# themselves (workflow/rules/learn.smk, backward.smk). With the default 7 seeds a job, the
+# full study makes 7 submissions of babbling (84 jobs, 12 each), 27 of runs (3 chunks' learn
+# and backward jobs each: 21 runs), 1 for the audit (its cases and the table) and 1 for the
 # tables, statistics, figures and summary.
 groups:
   babble: babbling
   scaling_babble: babbling
   audit_case: audit
   audit: audit
-  learn: run
-  backward: run
   forward_table: report
   backward_table: report
   anova: report
@@ -36,10 +36,10 @@ groups:
   summary: report
 group-components:
   babbling: 12
-  run: 20
+  run: 3
 # A submission's resources are those of the jobs in it that can run at once, capped by this.
 # The plugin runs a submission's jobs one after another (2.8.0 starts the group's Snakemake with
 # `--jobs 1`; snakemake-executor-plugin-slurm issue #469), so a submission asks for one core
 # and one learn job's memory: more would sit idle. Parallelism comes from the submissions
-# (the full study's 28 of runs can all run at once), each running its 20 runs in turn.
+# (the full study's 27 of runs can all run at once), each running its 21 runs in turn.
 cores: 1

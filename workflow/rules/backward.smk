@@ -1,47 +1,68 @@
 # Backward generalization: a frozen map of a run attempts every case of its curriculum, each
-# once (Settings.backward_cases): the final map, and (rule stage_backward) the map a run had at
-# the end of one stage, on the same targets.
+# once (Settings.backward_cases): the final map, and (stage_backward) the map a run had at the
+# end of one stage, on the same targets. As for learning, one job tests a chunk of seeds in
+# turn (SEED_CHUNKS); outputs and logs stay per run.
 
 
-rule backward:
-    input:
-        affine=f"{RUN}/affine.npz",
-    output:
-        errors=f"{RUN}/backward.parquet",
-        trials=f"{RUN}/backward_trials.parquet",
-    params:
-        code=code("backward.py"),
-        cfg=lambda w: sections("body", "cases", "task", "feedback", "learn", curriculum=w.curriculum),
-    log:
-        logs("backward/{curriculum}/{task}/{configuration}/seed{seed}.log"),
-    threads: 1
-    conda:
-        "../envs/g2p.yaml"
-    resources:
-        mem_mb=500,
-        runtime=5,
-    script:
-        "../scripts/backward.py"
+for CHUNK in SEED_CHUNKS:
 
+    rule:
+        name:
+            chunk_rule("backward", CHUNK[0], SEEDS_PER_JOB)
+        input:
+            affine=chunk_paths(f"{RUN}/affine.npz", CHUNK),
+        output:
+            errors=chunk_paths(f"{RUN}/backward.parquet", CHUNK),
+            trials=chunk_paths(f"{RUN}/backward_trials.parquet", CHUNK),
+        params:
+            seeds=CHUNK,
+            code=code("backward.py"),
+            cfg=lambda w: sections(
+                "body", "cases", "task", "feedback", "learn", curriculum=w.curriculum
+            ),
+        log:
+            chunk_paths(logs("backward/{curriculum}/{task}/{configuration}/seed{seed}.log"), CHUNK),
+        group:
+            "run"
+        threads: 1
+        conda:
+            "../envs/g2p.yaml"
+        resources:
+            mem_mb=500,
+            runtime=5 * len(CHUNK),
+        script:
+            "../scripts/backward.py"
 
-rule stage_backward:
-    input:
-        stages=f"{RUN}/stages",
-    output:
-        errors=f"{RUN}/backward_stage{{stage}}.parquet",
-        trials=f"{RUN}/backward_stage{{stage}}_trials.parquet",
-    params:
-        code=code("stage_backward.py"),
-        cfg=lambda w: sections("body", "cases", "task", "feedback", "learn", curriculum=w.curriculum),
-    log:
-        logs("backward_stage/{curriculum}/{task}/{configuration}/seed{seed}/stage{stage}.log"),
-    wildcard_constraints:
-        stage=r"\d+",
-    threads: 1
-    conda:
-        "../envs/g2p.yaml"
-    resources:
-        mem_mb=500,
-        runtime=5,
-    script:
-        "../scripts/stage_backward.py"
+    rule:
+        name:
+            chunk_rule("stage_backward", CHUNK[0], SEEDS_PER_JOB)
+        input:
+            stages=chunk_paths(f"{RUN}/stages", CHUNK),
+        output:
+            errors=chunk_paths(f"{RUN}/backward_stage{{stage}}.parquet", CHUNK),
+            trials=chunk_paths(f"{RUN}/backward_stage{{stage}}_trials.parquet", CHUNK),
+        params:
+            seeds=CHUNK,
+            code=code("stage_backward.py"),
+            cfg=lambda w: sections(
+                "body", "cases", "task", "feedback", "learn", curriculum=w.curriculum
+            ),
+        log:
+            chunk_paths(
+                logs(
+                    "backward_stage/{curriculum}/{task}/{configuration}/seed{seed}/stage{stage}.log"
+                ),
+                CHUNK,
+            ),
+        wildcard_constraints:
+            stage=r"\d+",
+        group:
+            "run"
+        threads: 1
+        conda:
+            "../envs/g2p.yaml"
+        resources:
+            mem_mb=500,
+            runtime=5 * len(CHUNK),
+        script:
+            "../scripts/stage_backward.py"

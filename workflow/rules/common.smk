@@ -9,6 +9,7 @@ import g2p.config as g2pcfg
 from g2p import runlock
 from g2p.codehash import script_hash
 from g2p.config import ANNS
+from g2p.jobs import chunk_rule, seed_chunks
 from g2p.settings import TASKS, repeats, stage_key
 from g2p.video import report_labels
 
@@ -27,6 +28,9 @@ if workflow.is_main_process and runlock.executes(sys.argv[1:]):
     RUN_LOCK = runlock.hold(os.getcwd())
 
 SEEDS = config["seeds"]
+# The seeds one learning or backward job runs in turn (g2p.jobs.seed_chunks).
+SEEDS_PER_JOB = config["jobs"]["seeds_per_job"]
+SEED_CHUNKS = seed_chunks(SEEDS, SEEDS_PER_JOB)
 CURRICULA = config["study"]["curricula"]
 TASKS = config["study"]["tasks"]
 CONFIGURATIONS = [c.name for c in g2pcfg.configurations(config)]
@@ -90,6 +94,11 @@ def run_paths(name):
         configuration=CONFIGURATIONS,
         seed=SEEDS,
     )
+
+
+def chunk_paths(pattern, chunk):
+    """``pattern`` (a path with ``{seed}`` and other wildcards) for each seed of a chunk."""
+    return [pattern.replace("{seed}", str(seed)) for seed in chunk]
 
 
 def stage_babblings(curriculum, seed):

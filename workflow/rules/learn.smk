@@ -1,28 +1,47 @@
-# Learning: one job per run (curriculum, task, configuration, seed) walks the curriculum's
-# cases in order; each stage writes its own checkpoint and trial dataset under stages/.
+# Learning: a run (curriculum, task, configuration, seed) walks the curriculum's cases in
+# order; each stage writes its own checkpoint and trial dataset under stages/. One job runs the
+# runs of a chunk of seeds in turn (`jobs.seeds_per_job`, SEED_CHUNKS), in one process: the
+# process start-up (torch alone about 1.4 s) is paid once per chunk, not per run. Outputs and
+# logs stay per run.
 
 
-rule learn:
-    input:
-        scaling=results("scaling/{curriculum}/seed{seed}.parquet"),
-        babble=lambda w: stage_babblings(w.curriculum, w.seed),
-    output:
-        forward=f"{RUN}/forward.parquet",
-        model=f"{RUN}/model.pt",
-        affine=f"{RUN}/affine.npz",
-        stages=directory(f"{RUN}/stages"),
-    params:
-        code=code("learn.py"),
-        cfg=lambda w: sections(
-            "body", "cases", "task", "babble", "ann", "feedback", "learn", curriculum=w.curriculum
-        ),
-    log:
-        logs("learn/{curriculum}/{task}/{configuration}/seed{seed}.log"),
-    threads: 1
-    conda:
-        "../envs/g2p.yaml"
-    resources:
-        mem_mb=1500,
-        runtime=10,
-    script:
-        "../scripts/learn.py"
+for CHUNK in SEED_CHUNKS:
+
+    rule:
+        name:
+            chunk_rule("learn", CHUNK[0], SEEDS_PER_JOB)
+        input:
+            scaling=chunk_paths(results("scaling/{curriculum}/seed{seed}.parquet"), CHUNK),
+            babble=lambda w, chunk=CHUNK: [
+                p for seed in chunk for p in stage_babblings(w.curriculum, seed)
+            ],
+        output:
+            forward=chunk_paths(f"{RUN}/forward.parquet", CHUNK),
+            model=chunk_paths(f"{RUN}/model.pt", CHUNK),
+            affine=chunk_paths(f"{RUN}/affine.npz", CHUNK),
+            stages=[directory(p) for p in chunk_paths(f"{RUN}/stages", CHUNK)],
+        params:
+            seeds=CHUNK,
+            code=code("learn.py"),
+            cfg=lambda w: sections(
+                "body",
+                "cases",
+                "task",
+                "babble",
+                "ann",
+                "feedback",
+                "learn",
+                curriculum=w.curriculum,
+            ),
+        log:
+            chunk_paths(logs("learn/{curriculum}/{task}/{configuration}/seed{seed}.log"), CHUNK),
+        group:
+            "run"
+        threads: 1
+        conda:
+            "../envs/g2p.yaml"
+        resources:
+            mem_mb=1500,
+            runtime=10 * len(CHUNK),
+        script:
+            "../scripts/learn.py"

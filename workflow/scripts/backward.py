@@ -1,7 +1,8 @@
 from g2p.jobs import backward_job, job_log
 
-w = snakemake.wildcards
-with job_log(snakemake.log[0]):
-    backward_job(snakemake.params.cfg, w.curriculum, w.task, w.configuration, int(w.seed),
-                 snakemake.input.affine, snakemake.output.errors, snakemake.output.trials,
-                 code=snakemake.params.code)
+# One run after another for the job's chunk of seeds, each logging to its own file.
+w, inp, out = snakemake.wildcards, snakemake.input, snakemake.output
+for i, seed in enumerate(snakemake.params.seeds):
+    with job_log(snakemake.log[i]):
+        backward_job(snakemake.params.cfg, w.curriculum, w.task, w.configuration, seed,
+                     inp.affine[i], out.errors[i], out.trials[i], code=snakemake.params.code)

@@ -1,8 +1,11 @@
 from g2p.jobs import job_log, learn_job
 
-w = snakemake.wildcards
-with job_log(snakemake.log[0]):
-    learn_job(snakemake.params.cfg, w.curriculum, w.task, w.configuration, int(w.seed),
-              snakemake.input.scaling, list(snakemake.input.babble), snakemake.output.forward,
-              snakemake.output.model, snakemake.output.affine, snakemake.output.stages,
-              code=snakemake.params.code)
+# One run after another for the job's chunk of seeds, each logging to its own file.
+w, inp, out = snakemake.wildcards, snakemake.input, snakemake.output
+per_run = len(inp.babble) // len(snakemake.params.seeds)  # one babbling per stage
+for i, seed in enumerate(snakemake.params.seeds):
+    with job_log(snakemake.log[i]):
+        learn_job(snakemake.params.cfg, w.curriculum, w.task, w.configuration, seed,
+                  inp.scaling[i], list(inp.babble[i * per_run:(i + 1) * per_run]),
+                  out.forward[i], out.model[i], out.affine[i], out.stages[i],
+                  code=snakemake.params.code)

@@ -1,7 +1,9 @@
 from g2p.jobs import job_log, stage_backward_job
 
-w = snakemake.wildcards
-with job_log(snakemake.log[0]):
-    stage_backward_job(snakemake.params.cfg, w.curriculum, w.task, w.configuration, int(w.seed),
-                       int(w.stage), snakemake.input.stages, snakemake.output.errors,
-                       snakemake.output.trials, code=snakemake.params.code)
+# One run after another for the job's chunk of seeds, each logging to its own file.
+w, inp, out = snakemake.wildcards, snakemake.input, snakemake.output
+for i, seed in enumerate(snakemake.params.seeds):
+    with job_log(snakemake.log[i]):
+        stage_backward_job(snakemake.params.cfg, w.curriculum, w.task, w.configuration, seed,
+                           int(w.stage), inp.stages[i], out.errors[i], out.trials[i],
+                           code=snakemake.params.code)

@@ -34,8 +34,8 @@ $defs:
     shin_range: {$ref: "#/$defs/range"}
 type: object
 additionalProperties: false
-required: [results_root, body, cases, task, babble, ann, feedback, learn, seeds, curricula, study,
-           audit, paper, render]
+required: [results_root, body, cases, task, babble, ann, feedback, learn, seeds, jobs, curricula,
+           study, audit, paper, render]
 properties:
   results_root:
     description: folder of every output of this config (relative to the workflow directory)
@@ -237,6 +237,16 @@ properties:
     minItems: 1
     uniqueItems: true
     items: {$ref: "#/$defs/nonnegint"}
+  jobs:
+    description: how runs are packed into jobs (no result depends on it)
+    type: object
+    additionalProperties: false
+    required: [seeds_per_job]
+    properties:
+      seeds_per_job:
+        description: seeds one learning or backward job runs in turn (seed s in chunk s // n)
+        type: integer
+        minimum: 1
   curricula:
     type: object
     minProperties: 1
