@@ -129,7 +129,8 @@ learn:
 # Seeds of the derived random streams (babbling per case, scaling babbling, nets, p2p targets)
 seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13]
 
-# How the runs are packed into jobs; nothing here changes a result (no job's params hold it).
+# How the runs are packed into jobs. No result depends on it; changing it reruns the learning
+# and backward jobs (their inputs and seeds change), with the same data.
 jobs:
   seeds_per_job: 7                  # the seeds one learning / backward job runs in turn, in one
                                     # process (seed s in chunk s // 7): start-up paid once per
