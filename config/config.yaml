@@ -129,12 +129,13 @@ learn:
 # Seeds of the derived random streams (babbling per case, scaling babbling, nets, p2p targets)
 seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13]
 
-# How the runs are packed into jobs. No result depends on it; changing it reruns the learning
-# and backward jobs (their inputs and seeds change), with the same data.
+# How the runs are packed into jobs. No result depends on it; changing it reruns the
+# babbling, learning and backward jobs (their seeds change), with the same data.
 jobs:
-  seeds_per_job: 7                  # the seeds one learning / backward job runs in turn, in one
-                                    # process (seed s in chunk s // 7): start-up paid once per
-                                    # chunk; 1 on a cluster for the most parallel jobs (README)
+  seeds_per_job: 7                  # the seeds one babbling / learning / backward job runs in
+                                    # turn, in one process (seed s in chunk s // 7): start-up
+                                    # paid once per chunk; 1 on a cluster for the most parallel
+                                    # jobs (README)
 
 curricula:
   E2H: [air, floor, light, heavy]

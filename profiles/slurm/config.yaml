@@ -18,15 +18,13 @@ latency-wait: 60
 # (job groups apply only to cluster execution): the plugin polls job status with a growing
 # back-off (about 10 s more after each poll where nothing finished), and each submission
 # waits in the queue and starts Python on its own. A group's connected pieces are its
-# components: group-components puts that many into one submission. The learning and backward
-# rules (one per chunk of seeds, config `jobs.seeds_per_job`) name their group `run`
-# themselves (workflow/rules/learn.smk, backward.smk). With the default 7 seeds a job, the
-# full study makes 7 submissions of babbling (84 jobs, 12 each), 27 of runs (3 chunks' learn
-# and backward jobs each: 21 runs), 1 for the audit (its cases and the table) and 1 for the
-# tables, statistics, figures and summary.
+# components: group-components puts that many into one submission. The babbling, learning and
+# backward rules (one per chunk of seeds, config `jobs.seeds_per_job`) name their groups
+# `babbling` and `run` themselves (workflow/rules/babble.smk, learn.smk, backward.smk). With
+# the default 7 seeds a job, the full study makes 1 submission of babbling (12 jobs of 7
+# seeds), 27 of runs (3 chunks' learn and backward jobs each: 21 runs), 1 for the audit (its
+# cases and the table) and 1 for the tables, statistics, figures and summary.
 groups:
-  babble: babbling
-  scaling_babble: babbling
   audit_case: audit
   audit: audit
   forward_table: report

@@ -52,9 +52,9 @@ def job_log(path: str | Path | None) -> Iterator[None]:
 
 
 def seed_chunks(seeds: list[int], per_job: int) -> list[list[int]]:
-    """The seeds each learning or backward job runs in turn, in one process: seed s goes to
-    chunk s // per_job (by value, so adding a seed reruns only its own chunk's jobs); chunks
-    in order of their range, seeds in the config's order within one."""
+    """The seeds each babbling, learning or backward job runs in turn, in one process: seed s
+    goes to chunk s // per_job (by value, so adding a seed reruns only its own chunk's jobs);
+    chunks in order of their range, seeds in the config's order within one."""
     if per_job < 1:
         raise ValueError(f"jobs.seeds_per_job must be at least 1, got {per_job}")
     chunks: dict[int, list[int]] = {}
@@ -64,8 +64,9 @@ def seed_chunks(seeds: list[int], per_job: int) -> list[list[int]]:
 
 
 def chunk_rule(stage: str, seed: int, per_job: int) -> str:
-    """The name of the rule whose job runs ``stage`` (learn, backward, stage_backward) for
-    ``seed``: ``learn_seed3`` one seed a job, ``learn_seeds0to6`` (the range it covers)."""
+    """The name of the rule whose job runs ``stage`` (babble, babble_repeat, scaling_babble,
+    learn, backward, stage_backward) for ``seed``: ``learn_seed3`` one seed a job,
+    ``learn_seeds0to6`` (the range it covers)."""
     if per_job == 1:
         return f"{stage}_seed{seed}"
     lo = seed // per_job * per_job

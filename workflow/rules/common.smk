@@ -28,7 +28,7 @@ if workflow.is_main_process and runlock.executes(sys.argv[1:]):
     RUN_LOCK = runlock.hold(os.getcwd())
 
 SEEDS = config["seeds"]
-# The seeds one learning or backward job runs in turn (g2p.jobs.seed_chunks).
+# The seeds one babbling, learning or backward job runs in turn (g2p.jobs.seed_chunks).
 SEEDS_PER_JOB = config["jobs"]["seeds_per_job"]
 SEED_CHUNKS = seed_chunks(SEEDS, SEEDS_PER_JOB)
 CURRICULA = config["study"]["curricula"]

@@ -1,5 +1,7 @@
 from g2p.jobs import babble_job, job_log
 
-with job_log(snakemake.log[0]):
-    babble_job(snakemake.params.cfg, snakemake.wildcards.case, int(snakemake.wildcards.seed),
-               snakemake.output[0], code=snakemake.params.code)
+# One seed after another for the job's chunk, each logging to its own file.
+for i, seed in enumerate(snakemake.params.seeds):
+    with job_log(snakemake.log[i]):
+        babble_job(snakemake.params.cfg, snakemake.wildcards.case, seed, snakemake.output[i],
+                   code=snakemake.params.code)

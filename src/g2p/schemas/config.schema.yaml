@@ -244,7 +244,7 @@ properties:
     required: [seeds_per_job]
     properties:
       seeds_per_job:
-        description: seeds one learning or backward job runs in turn (seed s in chunk s // n)
+        description: seeds one babbling, learning or backward job runs in turn (seed s in chunk s // n)
         type: integer
         minimum: 1
   curricula:
