@@ -2,8 +2,7 @@
 # case's repetitions in a curriculum (babble_repeat: streams of their own), and the scaling
 # babbling that measures the input spreads, per curriculum and seed. As for learning, one job
 # babbles a chunk of seeds in turn (SEED_CHUNKS: a babbling takes about half a second, its
-# process start-up about as long); outputs and logs stay per seed. Babbling comes first
-# (priority): the audit, which nothing of the study waits for, fills the cores it leaves.
+# process start-up about as long); outputs and logs stay per seed.
 
 
 for CHUNK in SEED_CHUNKS:
@@ -21,7 +20,6 @@ for CHUNK in SEED_CHUNKS:
             chunk_paths(logs("babble/{case}/seed{seed}.log"), CHUNK),
         group:
             "babbling"
-        priority: 1
         threads: 1
         conda:
             "../envs/g2p.yaml"
@@ -46,7 +44,6 @@ for CHUNK in SEED_CHUNKS:
             repeat=r"[1-9]\d*",
         group:
             "babbling"
-        priority: 1
         threads: 1
         conda:
             "../envs/g2p.yaml"
@@ -69,7 +66,6 @@ for CHUNK in SEED_CHUNKS:
             chunk_paths(logs("scaling/{curriculum}/seed{seed}.log"), CHUNK),
         group:
             "babbling"
-        priority: 1
         threads: 1
         conda:
             "../envs/g2p.yaml"
