@@ -381,3 +381,48 @@ def test_least_squares_reference_beats_any_map_of_the_structure():
                            Y.astype(np.float32))
     W0, _ = im.least_squares_affine(rows0, s)
     assert np.all(np.isfinite(W0)) and not W0[:, 24:].any()
+
+
+def _lstsq_on_samples(X: np.ndarray, Y: np.ndarray, spec: NetSpec) -> tuple[np.ndarray, ...]:
+    """The reference fitted the plain way: numpy's SVD least squares on each net's
+    standardised samples (what ``least_squares_from_moments`` solves from the moments)."""
+    ins, outs, _ = im.group_indices(spec)
+    W, b = np.zeros((N_MUSCLES, N_IN)), np.zeros(N_MUSCLES)
+    for i, o in zip(ins, outs, strict=True):
+        mu, sd = X[:, i].mean(axis=0), input_scale(X[:, i])
+        A = np.hstack([(X[:, i] - mu) / sd, np.ones((len(X), 1))])
+        coef, *_ = np.linalg.lstsq(A, Y[:, o], rcond=None)
+        W[np.ix_(o, i)] = (coef[:-1] / sd[:, None]).T
+        b[o] = coef[-1] - (mu / sd) @ coef[:-1]
+    return W, b
+
+
+@pytest.mark.parametrize("ann,tactile", ARCHS)
+def test_least_squares_from_moments_is_the_least_squares_fit(ann, tactile):
+    s = spec(ann, tactile)
+    X = random_inputs(5000, seed=31) * np.linspace(0.1, 30.0, N_IN) - 2.0  # uneven scales
+    Y = np.tanh(X[:, :12] @ np.random.default_rng(32).normal(scale=0.1, size=(12, N_MUSCLES)))
+    rows = im.sample_rows(X.astype(np.float32), Y.astype(np.float32))
+    X64, Y64 = rows[:, :N_IN].double().numpy(), rows[:, N_IN + 1:].double().numpy()
+    W, b = im.least_squares_affine(rows, s)
+    W0, b0 = _lstsq_on_samples(X64, Y64, s)
+    np.testing.assert_allclose(W, W0, rtol=0, atol=1e-10 * np.abs(W0).max())
+    np.testing.assert_allclose(b, b0, rtol=0, atol=1e-10 * np.abs(b0).max())
+    # the moments of parts add up to the whole's: a dataset keeps them as rows arrive
+    parts = sum(im.row_moments(rows[k:k + 1700]) for k in range(0, len(rows), 1700))
+    np.testing.assert_allclose(parts, im.row_moments(rows), rtol=1e-12)
+
+
+def test_least_squares_reference_gives_a_constant_input_no_weight():
+    # touch in air is exactly 0; a constant non-zero input keeps a variance of a few ulps
+    # after rounding, which must not be read as a (huge, standardised) signal either
+    s = spec("single", True)
+    X = random_inputs(3000, seed=41)
+    X[:, 24], X[:, 25] = 0.0, 0.3
+    Y = X[:, :12] @ np.random.default_rng(42).normal(size=(12, N_MUSCLES))
+    W, b = im.least_squares_affine(im.sample_rows(X.astype(np.float32), Y.astype(np.float32)), s)
+    assert np.all(np.isfinite(W)) and not W[:, 24:26].any()
+    with pytest.raises(ValueError, match="at least one row"):
+        im.least_squares_from_moments(np.zeros((im.N_ROW, im.N_ROW)), s)
+    with pytest.raises(ValueError, match="shape"):
+        im.least_squares_from_moments(np.zeros((3, 3)), s)

@@ -48,12 +48,15 @@ class Dataset:
     """All samples gathered so far, as training rows (``inverse_map.sample_rows``).
 
     Rows are appended in place into a buffer that doubles when full, so each retraining
-    reads a view of all data so far instead of re-concatenating it.
+    reads a view of all data so far instead of re-concatenating it. Their second moments
+    (``inverse_map.row_moments``) are kept up to date as rows arrive, so the least-squares
+    reference on all data so far costs nothing per sample.
     """
 
     def __init__(self) -> None:
         self._rows = torch.empty((0, im.N_ROW), dtype=torch.float32)
         self.n = 0
+        self.moments = np.zeros((im.N_ROW, im.N_ROW))
 
     def add(self, trial: Trial) -> None:
         X, Y = samples(trial)
@@ -67,6 +70,7 @@ class Dataset:
             self._rows = grown
         self._rows[self.n : self.n + len(new)] = new
         self.n += len(new)
+        self.moments += im.row_moments(new)
 
     @property
     def rows(self) -> torch.Tensor:
@@ -165,7 +169,7 @@ def reference_map(model: im.InverseMap, data: Dataset) -> tuple[np.ndarray, np.n
 
     At the end of a curriculum ``data`` holds exactly the rows of the final training.
     """
-    return im.least_squares_affine(data.rows, model.spec)
+    return im.least_squares_from_moments(data.moments, model.spec)
 
 
 def new_model(settings: Settings, conf: Configuration, scale: np.ndarray, seed: int,
