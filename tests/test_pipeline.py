@@ -159,14 +159,15 @@ def assert_frames_equal(a: pl.DataFrame, b: pl.DataFrame, what: str) -> None:
         pytest.fail(f"{what}: data differ; rows present on one side only:\n{diff}")
 
 
-CHUNK_RULE = re.compile(r"^(learn|backward|stage_backward)_seeds?(\d+)(?:to(\d+))?$")
+CHUNK_RULE = re.compile(
+    r"^(babble|babble_repeat|scaling_babble|learn|backward|stage_backward)_seeds?(\d+)(?:to(\d+))?$")
 
 
 def dry_run_jobs(output: str) -> list[tuple[str, dict[str, str]]]:
     """(rule, wildcards) of every job a non-quiet ``snakemake -n`` lists (a dry run shows the
     jobs of a group, as the learning and backward rules' `run`, indented). A chunk rule
-    (``learn_seeds0to6``, g2p.jobs.chunk_rule) is listed by its stage (``learn``) with the
-    seed range it covers as ``seeds`` (``0-6``)."""
+    (``learn_seeds0to6``, ``babble_seed3``: g2p.jobs.chunk_rule) is listed by its stage
+    (``learn``) with the seed range it covers as ``seeds`` (``0-6``)."""
     jobs: list[tuple[str, dict[str, str]]] = []
     for line in output.splitlines():
         m = re.match(r"^\s*(?:local)?rule (\w+):\s*$", line)  # indented: in a group

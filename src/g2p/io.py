@@ -108,6 +108,12 @@ def write_parquet(df: pl.DataFrame, path: str | Path, meta: dict) -> None:
     atomic_write(path, lambda tmp: write_arrow(table, tmp))
 
 
+#: zstd's own default level; Arrow's (1) writes the per-step records 1.5 % larger in the same
+#: time, and higher levels save little more at a multiple of the write time (level 15: 6 %,
+#: 7 times; README, Speed).
+ZSTD_LEVEL = 3
+
+
 def write_arrow(table: pa.Table, path: str) -> None:
     """Parquet with zstd; float columns byte-stream-split (about half the size of plain zstd
     on the per-step records, whose float bytes compress far better split by byte position),
@@ -115,8 +121,8 @@ def write_arrow(table: pa.Table, path: str) -> None:
     decodes both."""
     floats = [f.name for f in table.schema if pa.types.is_floating(f.type)]
     others = [f.name for f in table.schema if f.name not in floats]
-    pq.write_table(table, path, compression="zstd", use_byte_stream_split=floats or False,
-                   use_dictionary=others or False)
+    pq.write_table(table, path, compression="zstd", compression_level=ZSTD_LEVEL,
+                   use_byte_stream_split=floats or False, use_dictionary=others or False)
 
 
 def read_parquet(path: str | Path) -> pl.DataFrame:
