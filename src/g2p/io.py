@@ -109,8 +109,8 @@ def write_parquet(df: pl.DataFrame, path: str | Path, meta: dict) -> None:
 
 
 #: zstd's own default level; Arrow's (1) writes the per-step records 1.5 % larger in the same
-#: time, and higher levels save little more at a multiple of the write time (level 15: 6 %,
-#: 7 times; README, Speed).
+#: time, and higher levels save little more at a multiple of the write time (level 15: 6 %
+#: smaller, about 8 times the time; README, Speed).
 ZSTD_LEVEL = 3
 
 
