@@ -11,7 +11,9 @@ Each also states its floor: the MuJoCo steps the work needs, priced per case at 
 ``mj_step`` time measured in the same run. ``study_steps`` counts the study the config names
 (babbling per case and seed, the scaling babbling per curriculum and seed, every attempt of
 every run, the backward tests of G2P and of the least-squares reference, the audit) and
-``study_floor_s`` prices them over the 2 cores of the study (``--cores``); ``learn_steps`` and
+``study_floor_s`` prices them over the 2 cores of the study (``--cores``), and
+``study_floor_two_at_once_s`` at the bare step measured with two simulations at once (two
+threads: what the study's two simultaneous jobs meet); ``learn_steps`` and
 ``learn_floor_s`` do the same for the one curriculum of ``--learn``, on its one core. A wall
 time is then read as a ratio to its floor: what is above 1 is Python, training and start-up.
 """
@@ -78,6 +80,18 @@ def _bare_step_us(b: Body, act: np.ndarray) -> float:
     return (time.perf_counter() - t0) / len(act) * 1e6
 
 
+def _bare_step_two_at_once_us(b: Body, act: np.ndarray) -> float:
+    """The same rollout as ``_bare_step_us`` run twice at once, on two threads (what each of
+    the study's two simultaneous jobs meets): the step time each of the two sees."""
+    s0 = initial_state(b)
+    datas = [mujoco.MjData(b.model) for _ in range(STUDY_CORES)]
+    ctrl = np.ascontiguousarray(np.repeat(act[None], STUDY_CORES, axis=0))
+    t0 = time.perf_counter()
+    rollout.rollout(b.model, datas, np.tile(s0, (STUDY_CORES, 1)), ctrl,
+                    control_spec=int(mujoco.mjtState.mjSTATE_CTRL))
+    return (time.perf_counter() - t0) / len(act) * 1e6
+
+
 def _closed_loop(s: Settings, b: Body, n: int, W: np.ndarray) -> tuple[float, np.ndarray]:
     target = desired(s.task.cyclical, b.dt, None)
     reps = int(np.ceil(n / len(target)))
@@ -93,25 +107,38 @@ def bench_steps(s: Settings, n_steps: int = 4000, repeats: int = 7,
                 cases: list[str] | None = None) -> dict:
     """Closed-loop step vs bare ``mj_step`` over the same trajectory (same physics work),
     and the study's steps and floor (the study's own cases priced; with ``cases``, only
-    those are measured and no study figure is given)."""
+    those are measured and no study figure is given).
+
+    The study's figures add the bare step measured two at a time (``_bare_step_two_at_once_us``)
+    and the floor priced at it, ``study_floor_two_at_once_s``: on a machine where two
+    simulations slow each other, that is the floor 2 cores can reach."""
+    study = cases is None
     W = np.random.default_rng(0).normal(0, 0.02, size=(N_MUSCLES, 28))
     out: dict = {"mj_step_us": {}, "closed_loop_step_us": {}, "ratio": {}}
-    for case in cases if cases is not None else s.cases:
+    if study:
+        out["mj_step_two_at_once_us"] = {}
+    for case in s.cases if study else cases:
         b = load_case(s, case)
-        bare, closed = [], []
-        for _ in range(repeats):  # interleaved so drifts in machine load hit both alike
+        bare, closed, two = [], [], []
+        for _ in range(repeats):  # interleaved so drifts in machine load hit all alike
             us, act = _closed_loop(s, b, n_steps, W)
             closed.append(us)
             bare.append(_bare_step_us(b, act))
+            if study:
+                two.append(_bare_step_two_at_once_us(b, act))
         out["mj_step_us"][case] = float(np.median(bare))
         out["closed_loop_step_us"][case] = float(np.median(closed))
         out["ratio"][case] = out["closed_loop_step_us"][case] / out["mj_step_us"][case]
-    if cases is not None:
+        if study:
+            out["mj_step_two_at_once_us"][case] = float(np.median(two))
+    if not study:
         return out
     steps = study_steps(s)
     out["study_steps"] = sum(steps.values())
     out["study_steps_by_case"] = steps
     out["study_floor_s"] = floor_s(steps, out["mj_step_us"], STUDY_CORES)
+    out["study_floor_two_at_once_s"] = floor_s(steps, out["mj_step_two_at_once_us"],
+                                               STUDY_CORES)
     return out
 
 
