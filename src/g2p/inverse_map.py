@@ -537,8 +537,8 @@ def least_squares_from_moments(moments: np.ndarray, spec: NetSpec
 
     The normal equations of the standardised inputs (their correlation matrix) are solved by
     ``numpy.linalg.lstsq`` (minimum norm if they are singular); a constant input gets the
-    weight 0. Working from the
-    moments, the fit costs nothing per sample: the learning loop refits it after every stage.
+    weight 0. Working from the moments, the fit costs nothing per sample: the learning loop
+    refits it after every stage.
     """
     moments = np.asarray(moments, dtype=np.float64)
     if moments.shape != (N_ROW, N_ROW):
