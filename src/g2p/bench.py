@@ -70,24 +70,15 @@ def floor_s(steps: Mapping[str, int], mj_step_us: Mapping[str, float], cores: in
     return sum(n * mj_step_us[c] for c, n in steps.items()) * 1e-6 / cores
 
 
-def _bare_step_us(b: Body, act: np.ndarray) -> float:
-    """``mj_step`` alone on the same controls (MuJoCo's C rollout loop, no Python per step)."""
+def _bare_step_us(b: Body, act: np.ndarray, at_once: int = 1) -> float:
+    """``mj_step`` alone on the same controls (MuJoCo's C rollout loop, no Python per step);
+    with ``at_once`` > 1 that many copies run at once on as many threads (what each of the
+    study's simultaneous jobs meets): the step time each of them sees."""
     s0 = initial_state(b)
-    d = mujoco.MjData(b.model)
-    ctrl = np.ascontiguousarray(act[None])
+    datas = [mujoco.MjData(b.model) for _ in range(at_once)]
+    ctrl = np.ascontiguousarray(np.repeat(act[None], at_once, axis=0))
     t0 = time.perf_counter()
-    rollout.rollout(b.model, d, s0[None], ctrl, control_spec=int(mujoco.mjtState.mjSTATE_CTRL))
-    return (time.perf_counter() - t0) / len(act) * 1e6
-
-
-def _bare_step_two_at_once_us(b: Body, act: np.ndarray) -> float:
-    """The same rollout as ``_bare_step_us`` run twice at once, on two threads (what each of
-    the study's two simultaneous jobs meets): the step time each of the two sees."""
-    s0 = initial_state(b)
-    datas = [mujoco.MjData(b.model) for _ in range(STUDY_CORES)]
-    ctrl = np.ascontiguousarray(np.repeat(act[None], STUDY_CORES, axis=0))
-    t0 = time.perf_counter()
-    rollout.rollout(b.model, datas, np.tile(s0, (STUDY_CORES, 1)), ctrl,
+    rollout.rollout(b.model, datas, np.tile(s0, (at_once, 1)), ctrl,
                     control_spec=int(mujoco.mjtState.mjSTATE_CTRL))
     return (time.perf_counter() - t0) / len(act) * 1e6
 
@@ -109,7 +100,7 @@ def bench_steps(s: Settings, n_steps: int = 4000, repeats: int = 7,
     and the study's steps and floor (the study's own cases priced; with ``cases``, only
     those are measured and no study figure is given).
 
-    The study's figures add the bare step measured two at a time (``_bare_step_two_at_once_us``)
+    The study's figures add the bare step measured two at a time (``_bare_step_us``, at_once=2)
     and the floor priced at it, ``study_floor_two_at_once_s``: on a machine where two
     simulations slow each other, that is the floor 2 cores can reach."""
     study = cases is None
@@ -125,7 +116,7 @@ def bench_steps(s: Settings, n_steps: int = 4000, repeats: int = 7,
             closed.append(us)
             bare.append(_bare_step_us(b, act))
             if study:
-                two.append(_bare_step_two_at_once_us(b, act))
+                two.append(_bare_step_us(b, act, at_once=STUDY_CORES))
         out["mj_step_us"][case] = float(np.median(bare))
         out["closed_loop_step_us"][case] = float(np.median(closed))
         out["ratio"][case] = out["closed_loop_step_us"][case] / out["mj_step_us"][case]

@@ -555,7 +555,7 @@ def least_squares_from_moments(moments: np.ndarray, spec: NetSpec
         i, y = np.asarray(i), N_INPUTS + 1 + np.asarray(o)
         var = np.diag(cov)[i]
         varying = var > CONSTANT_INPUT_RTOL * mean[i] ** 2
-        sd = np.where(varying, np.sqrt(np.where(varying, var, 1.0)), 1.0)
+        sd = np.sqrt(np.where(varying, var, 1.0))
         v = i[varying]  # a constant input's weight stays 0
         corr = cov[np.ix_(v, v)] / np.outer(sd[varying], sd[varying])
         beta = np.zeros((len(i), len(y)))
