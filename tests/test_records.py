@@ -12,12 +12,12 @@ import pytest
 
 from g2p import compare, io
 from g2p.babble import babble_activations, n_steps
-from g2p.layout import DDQ_COLS, DQ_COLS, N_MUSCLES
+from g2p.layout import ACT_COLS, DDQ_COLS, DQ_COLS, N_MUSCLES
 from g2p.perform import Attempt
 from g2p.sim import run_open_loop
 from g2p.tables import attempts_frame, kept_records
 from g2p.tasks import desired
-from g2p.trial import derived_ddq
+from g2p.trial import derived_ddq, derived_dq
 
 
 def _attempt(body, refinement: int, seed: int, cyclical) -> Attempt:
@@ -45,19 +45,43 @@ def test_default_keeps_first_after_babbling_and_last(attempts):
     assert [a.refinement for a in kept_records(forward[1:2], every=False)] == [1]
 
 
-def test_records_are_byte_stream_split_zstd_and_drop_ddq(attempts, tmp_path):
+def test_records_are_byte_stream_split_zstd_and_drop_dq_and_ddq(attempts, tmp_path):
     forward, _ = attempts
     path = tmp_path / "trials.parquet"
     io.write_parquet(attempts_frame(forward), path, {"seed": 0})
     md = pq.ParquetFile(path).metadata
     names = md.schema.names
-    assert not set(DDQ_COLS) & set(names)
+    assert not (set(DQ_COLS) | set(DDQ_COLS)) & set(names)
     rg = md.row_group(0)
     for i, name in enumerate(names):
         col = rg.column(i)
         assert col.compression == "ZSTD", (name, col.compression)
-        if name.startswith(("q_", "dq_", "qpos_", "act_", "touch_", "qdes_")) or name == "time":
+        if name.startswith(("q_", "qpos_", "act_", "touch_", "qdes_")) or name == "time":
             assert "BYTE_STREAM_SPLIT" in col.encodings, (name, col.encodings)
+
+
+def _dq_bound(trial, dt: float) -> float:
+    """How far a velocity derived from float32 angles may be from the simulator's: the two
+    differenced angles are each off by half a float32 ulp at their magnitude, and the result
+    is rounded to float32."""
+    f32 = np.float32
+    return (float(np.spacing(f32(np.abs(trial.q).max()))) / dt
+            + float(np.finfo(f32).eps) * np.abs(trial.dq).max())
+
+
+def test_dq_is_derivable_from_the_record(attempts, bodies):
+    """The integrator's position update, inverted: each trial's own first row is its
+    initial velocity (at rest: 0), not a difference across two trials of one file."""
+    forward, back = attempts
+    dt = bodies["floor"].dt
+    df = derived_dq(attempts_frame([*forward, back]), dt)
+    for a in [*forward, back]:
+        rows = df.filter((pl.col("refinement") == a.refinement) & (pl.col("case") == a.case))
+        got = rows.select(DQ_COLS).to_numpy().astype(np.float64)
+        assert (got[0] == 0).all() and (a.trial.dq[0] == 0).all()
+        bound = _dq_bound(a.trial, dt)
+        np.testing.assert_allclose(got, a.trial.dq, rtol=0, atol=bound)
+        assert np.abs(a.trial.dq).max() > 1000 * bound  # the check is not trivial
 
 
 def test_ddq_is_derivable_from_the_record(attempts, bodies):
@@ -68,9 +92,8 @@ def test_ddq_is_derivable_from_the_record(attempts, bodies):
         rows = df.filter(pl.col("refinement") == a.refinement)
         got = rows.select(DDQ_COLS).to_numpy()
         assert np.isnan(got[-1]).all()  # no velocity after the last step
-        # float32 velocities: each of the two differenced values is off by at most half an
-        # ulp of float32 at its magnitude
-        bound = 2 * np.finfo(np.float32).eps * np.abs(a.trial.dq).max() / dt
+        # each of the two differenced velocities is off by at most the derived one's bound
+        bound = 2 * _dq_bound(a.trial, dt) / dt
         np.testing.assert_allclose(got[:-1], a.trial.ddq[:-1], rtol=0, atol=bound)
         assert np.abs(a.trial.ddq[:-1]).max() > 100 * bound  # the check is not trivial
 
@@ -86,7 +109,8 @@ def test_polars_pandas_duckdb_read_the_same_records(attempts, tmp_path):
     duck = pl.from_arrow(con.sql(f"SELECT * FROM read_parquet('{path}')").to_arrow_table())
     assert pol.columns == list(pan.columns) == duck.columns == frame.columns
     np.testing.assert_array_equal(pol["qpos_rootz"].to_numpy(), pan["qpos_rootz"].to_numpy())
-    np.testing.assert_array_equal(duck.select(DQ_COLS).to_numpy(), frame.select(DQ_COLS).to_numpy())
+    np.testing.assert_array_equal(duck.select(ACT_COLS).to_numpy(),
+                                  frame.select(ACT_COLS).to_numpy())
     # air has no root, the floor 4 root coordinates: duckdb sees air's as NULL
     n_null = con.execute(f"SELECT count(*) FROM read_parquet('{path}') "
                          "WHERE qpos_root_roll IS NULL AND \"case\" = 'air'").fetchone()[0]

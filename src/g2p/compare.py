@@ -6,7 +6,8 @@ have (floats compared by their bits, so NaN equals NaN and -0.0 differs from 0.0
 ``.npz`` array (the exported maps) is equal byte for byte. Per-step attempt records are
 compared on the attempts NEW kept (``learn.keep_every_attempt`` keeps fewer than before):
 rows are matched by ``stage, case, refinement``. Columns only one side has (NEW's ``qpos_*``,
-REF's ``ddq_*`` in attempt records) are listed, not compared. Exits 1 on any difference.
+REF's ``dq_*`` and ``ddq_*`` in attempt records) are listed, not compared. Exits 1 on any
+difference.
 """
 
 from __future__ import annotations

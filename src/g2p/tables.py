@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import polars as pl
 
-from g2p.layout import DDQ_COLS, Q_COLS
+from g2p.layout import DDQ_COLS, DQ_COLS, Q_COLS
 from g2p.trial import root_qpos, trial_frame
 
 if TYPE_CHECKING:  # the schemas need no simulator
@@ -82,10 +82,11 @@ def attempts_frame(attempts: Sequence[Attempt]) -> pl.DataFrame:
     """Per-step records of several attempts, with the desired angles beside the measured.
 
     Cases without a root (``air``) get null ``qpos_*`` columns where the others have them, so
-    that one file holds every case (``g2p.trial``). The joint accelerations are left out:
-    they are the forward difference of ``dq_*`` (``trial.derived_ddq``; the inverse map's
-    training reads them from the babbling files and from the attempts in memory, never from
-    these records).
+    that one file holds every case (``g2p.trial``). The joint velocities and accelerations
+    are left out (a third of a record's bytes): the angles determine them, through the
+    integrator's position update (``trial.derived_dq``, ``trial.derived_ddq``); the inverse
+    map's training reads them from the babbling files and from the attempts in memory, never
+    from these records.
     """
     roots = list(dict.fromkeys(c for a in attempts for _, c in root_qpos(a.trial.qpos_joints)))
     frames = []
@@ -94,5 +95,5 @@ def attempts_frame(attempts: Sequence[Attempt]) -> pl.DataFrame:
         des = {f"qdes_{c[2:]}": a.target.q[:, i].astype(np.float32)
                for i, c in enumerate(Q_COLS)}
         pad = {c: pl.lit(None, dtype=pl.Float32) for c in roots if c not in df.columns}
-        frames.append(df.drop(DDQ_COLS).with_columns(**pad, **des))
+        frames.append(df.drop(*DQ_COLS, *DDQ_COLS).with_columns(**pad, **des))
     return pl.concat(frames)

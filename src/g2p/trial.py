@@ -14,6 +14,11 @@ MuJoCo's order, so a viewer can replay the trial by setting ``qpos`` and calling
 (``g2p.io.read_meta(path)``) under ``qpos_joints``: a mapping case -> list of joint names, one
 per qpos index (``name[k]`` for a joint with several coordinates). In a file holding several
 cases, the ``qpos_*`` columns a case does not have are null.
+
+Babbling files (the inverse map's training data) keep every column. Attempt records
+(``tables.attempts_frame``: the stages' and the backward tests' per-step records) leave out
+the velocities and accelerations, which the angles determine: ``derived_dq`` and
+``derived_ddq`` rebuild them.
 """
 
 from __future__ import annotations
@@ -105,20 +110,44 @@ def trial_frame(trial: Trial, **labels) -> pl.DataFrame:
     return df
 
 
-def derived_ddq(df: pl.DataFrame, dt: float,
-                by: Sequence[str] = ("stage", "case", "refinement")) -> pl.DataFrame:
-    """``df`` with the ``ddq_*`` columns an attempt record leaves out, from its ``dq_*``.
+def _per_trial(expr: pl.Expr, keys: list[str]) -> pl.Expr:
+    return expr.over(keys) if keys else expr
 
-    The forward difference ``(dq[t+1] - dq[t]) / dt`` within each trial (rows grouped by
-    ``by`` where present), as the simulator computes it but from the float32 velocities (so
-    equal to the recorded one up to float32 rounding); the last step of each trial has no
-    next velocity and gets null.
+
+def derived_dq(df: pl.DataFrame, dt: float,
+               by: Sequence[str] = ("stage", "case", "refinement")) -> pl.DataFrame:
+    """``df`` with the ``dq_*`` columns an attempt record leaves out, from its ``q_*``.
+
+    MuJoCo's integrators (Euler and the implicit ones) update a hinge's position with the
+    new velocity, ``q[t+1] = q[t] + dt * dq[t+1]``, so ``dq[t] = (q[t] - q[t-1]) / dt``
+    within each trial (rows grouped by ``by`` where present); a trial starts at rest (a
+    fresh ``MjData``), so the first row's is 0. From the float32 angles this equals the
+    simulator's velocity to within one float32 ulp of the angle over ``dt`` (about 2.4e-5
+    rad/s for angles below 1 rad at 2.5 ms), not to the velocity's own float32 rounding.
     """
     keys = [k for k in by if k in df.columns]
     exprs = []
-    for dq, ddq in zip(DQ_COLS, DDQ_COLS, strict=True):
-        nxt = pl.col(dq).shift(-1)
-        exprs.append(((nxt.over(keys) if keys else nxt) - pl.col(dq)).truediv(dt).alias(ddq))
+    for q, dq in zip(Q_COLS, DQ_COLS, strict=True):
+        angle = pl.col(q).cast(pl.Float64)
+        step = _per_trial(angle - angle.shift(1), keys).truediv(dt).fill_null(0.0)
+        exprs.append(step.cast(pl.Float32).alias(dq))
+    return df.with_columns(exprs)
+
+
+def derived_ddq(df: pl.DataFrame, dt: float,
+                by: Sequence[str] = ("stage", "case", "refinement")) -> pl.DataFrame:
+    """``df`` with the ``ddq_*`` columns an attempt record leaves out, from its ``dq_*``
+    (derived first with ``derived_dq`` where the record has none, as attempt records do).
+
+    The forward difference ``(dq[t+1] - dq[t]) / dt`` within each trial (rows grouped by
+    ``by`` where present), as the simulator computes it but from float32 velocities; the
+    last step of each trial has no next velocity and gets null.
+    """
+    if not set(DQ_COLS) <= set(df.columns):
+        df = derived_dq(df, dt, by)
+    keys = [k for k in by if k in df.columns]
+    exprs = [_per_trial(pl.col(dq).shift(-1) - pl.col(dq), keys).truediv(dt).alias(ddq)
+             for dq, ddq in zip(DQ_COLS, DDQ_COLS, strict=True)]
     return df.with_columns(exprs)
 
 
