@@ -17,7 +17,7 @@ from g2p.perform import Attempt
 from g2p.sim import run_open_loop
 from g2p.tables import attempts_frame, kept_records
 from g2p.tasks import desired
-from g2p.trial import derived_ddq, derived_dq
+from g2p.trial import derived_ddq, derived_dq, trial_frame
 
 
 def _attempt(body, refinement: int, seed: int, cyclical) -> Attempt:
@@ -96,6 +96,19 @@ def test_ddq_is_derivable_from_the_record(attempts, bodies):
         bound = 2 * _dq_bound(a.trial, dt) / dt
         np.testing.assert_allclose(got[:-1], a.trial.ddq[:-1], rtol=0, atol=bound)
         assert np.abs(a.trial.ddq[:-1]).max() > 100 * bound  # the check is not trivial
+
+
+def test_ddq_from_stored_velocities_is_within_their_rounding(attempts, bodies):
+    """Where a file keeps ``dq_*`` (a babbling file), ``derived_ddq`` differences those, and
+    each of the two float32 velocities is off by at most half an ulp at its magnitude."""
+    forward, _ = attempts
+    dt = bodies["floor"].dt
+    for a in forward:
+        got = derived_ddq(trial_frame(a.trial).drop(DDQ_COLS), dt).select(DDQ_COLS).to_numpy()
+        assert np.isnan(got[-1]).all()
+        bound = 2 * np.finfo(np.float32).eps * np.abs(a.trial.dq).max() / dt
+        np.testing.assert_allclose(got[:-1], a.trial.ddq[:-1], rtol=0, atol=bound)
+        assert np.abs(a.trial.ddq[:-1]).max() > 100 * bound
 
 
 def test_polars_pandas_duckdb_read_the_same_records(attempts, tmp_path):
