@@ -6,7 +6,7 @@ import sys
 from snakemake.utils import min_version
 
 import g2p.config as g2pcfg
-from g2p import runlock
+from g2p import runlock, scheduling
 from g2p.codehash import script_hash
 from g2p.config import ANNS
 from g2p.jobs import chunk_rule, seed_chunks
@@ -26,6 +26,12 @@ g2pcfg.validate(config)
 # this file (cluster and group jobs) and must not take it.
 if workflow.is_main_process and runlock.executes(sys.argv[1:]):
     RUN_LOCK = runlock.hold(os.getcwd())
+
+# Snakemake's scheduler arms one more one-second re-evaluation timer each round while jobs
+# wait, so rounds pile up (a third of a core in the full study); keep one pending
+# (g2p.scheduling, snakemake/snakemake#3955).
+if workflow.is_main_process:
+    scheduling.one_pending_reevaluation()
 
 SEEDS = config["seeds"]
 # The seeds one babbling, learning or backward job runs in turn (g2p.jobs.seed_chunks).
