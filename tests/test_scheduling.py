@@ -62,3 +62,34 @@ def test_pinned_snakemake_arms_the_timer_this_replaces():
         assert "threading.Timer(" in source and "self._open_jobs.release()" in source
     assert "self._schedule_reevalutation(" in inspect.getsource(JobScheduler.schedule)
     assert "_open_jobs" in inspect.getsource(JobScheduler.__init__)
+
+
+SNAKEFILE = """
+from g2p import scheduling
+assert scheduling.one_pending_reevaluation()
+
+rule all:
+    input: expand("out/{i}.txt", i=range(4))
+
+rule one:
+    output: "out/{i}.txt"
+    shell: "echo {wildcards.i} > {output}"
+"""
+
+
+def test_a_rate_limited_run_still_starts_every_job(tmp_path):
+    """With the limit binding (one job a second, four ready at once), the jobs held back are
+    started only by the re-evaluation timer: the patched scheduler must still arm it."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    (tmp_path / "Snakefile").write_text(SNAKEFILE)
+    snakemake = Path(sys.executable).with_name("snakemake")
+    proc = subprocess.run(
+        [str(snakemake), "--cores", "4", "--max-jobs-per-timespan", "1/1s",
+         "--workflow-profile", "none"],
+        cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [f"{i}.txt" for i in range(4)]
+    assert proc.stderr.count("Execute 1 jobs...") >= 4  # the limit did bind, one at a time
