@@ -14,7 +14,8 @@ worst) and drops the pile. The timer is a daemon thread, so a finished run does 
 it at exit.
 
 Applied once, in Snakemake's head process, by ``workflow/rules/common.smk``; versions whose
-scheduler lacks the method are left alone (the guard below says so in the log).
+scheduler lacks the method are left alone (``one_pending_reevaluation`` returns False, and the
+Snakefile warns).
 """
 
 from __future__ import annotations

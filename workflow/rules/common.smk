@@ -3,6 +3,7 @@
 import os
 import sys
 
+from snakemake.logging import logger
 from snakemake.utils import min_version
 
 import g2p.config as g2pcfg
@@ -30,8 +31,9 @@ if workflow.is_main_process and runlock.executes(sys.argv[1:]):
 # Snakemake's scheduler arms one more one-second re-evaluation timer each round while jobs
 # wait, so rounds pile up (a third of a core in the full study); keep one pending
 # (g2p.scheduling, snakemake/snakemake#3955).
-if workflow.is_main_process:
-    scheduling.one_pending_reevaluation()
+if workflow.is_main_process and not scheduling.one_pending_reevaluation():
+    logger.warning("g2p.scheduling: this Snakemake's scheduler has no "
+                   f"{scheduling.METHOD}; its re-evaluation timers are left as they are")
 
 SEEDS = config["seeds"]
 # The seeds one babbling, learning or backward job runs in turn (g2p.jobs.seed_chunks).
