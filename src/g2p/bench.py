@@ -4,6 +4,8 @@
 shape (an affine map over the full 28-input vector plus position-error feedback and touch) and
 the bare ``mj_step`` time on the same controls (MuJoCo's C rollout, so the same contacts and
 limits are solved), each the median of several repeats, in microseconds.
+``python -m g2p.bench --loop [CASE] --json``: that closed-loop step taken apart (the C rollout,
+the Python loop replaying the same controls, the controller alone; ``bench_loop``).
 ``python -m g2p.bench --learn --json``: one whole curriculum (best configuration, cyclical, E2H,
 the config's babbling length and refinements, backward tests) on one core, in seconds.
 
@@ -38,7 +40,7 @@ from g2p.body import Body, load_case
 from g2p.controller import AffineController
 from g2p.layout import N_MUSCLES
 from g2p.settings import Settings
-from g2p.sim import initial_state, run_closed_loop
+from g2p.sim import Trial, initial_state, run_closed_loop
 from g2p.tasks import desired
 
 STUDY_CORES = 2  # what `snakemake --cores 2` (README, Makefile) gives the study
@@ -83,15 +85,20 @@ def _bare_step_us(b: Body, act: np.ndarray, at_once: int = 1) -> float:
     return (time.perf_counter() - t0) / len(act) * 1e6
 
 
-def _closed_loop(s: Settings, b: Body, n: int, W: np.ndarray) -> tuple[float, np.ndarray]:
+def _study_controller(s: Settings, b: Body, n: int, W: np.ndarray) -> AffineController:
+    """The study's controller shape (feedback and touch) on ``n`` steps of the cyclical task."""
     target = desired(s.task.cyclical, b.dt, None)
     reps = int(np.ceil(n / len(target)))
     q, dq, ddq = (np.tile(a, (reps, 1))[:n] for a in (target.q, target.dq, target.ddq))
-    ctl = AffineController(W, np.full(N_MUSCLES, 0.5), q, dq, ddq, b.dt, True,
-                           s.feedback.gains, True)
+    return AffineController(W, np.full(N_MUSCLES, 0.5), q, dq, ddq, b.dt, True,
+                            s.feedback.gains, True)
+
+
+def _closed_loop(s: Settings, b: Body, n: int, W: np.ndarray) -> tuple[float, Trial]:
+    ctl = _study_controller(s, b, n, W)
     t0 = time.perf_counter()
     trial = run_closed_loop(b, ctl.step, n, what="benchmark")
-    return (time.perf_counter() - t0) / n * 1e6, trial.act
+    return (time.perf_counter() - t0) / n * 1e6, trial
 
 
 def bench_steps(s: Settings, n_steps: int = 4000, repeats: int = 7,
@@ -104,7 +111,7 @@ def bench_steps(s: Settings, n_steps: int = 4000, repeats: int = 7,
     and the floor priced at it, ``study_floor_two_at_once_s``: on a machine where two
     simulations slow each other, that is the floor 2 cores can reach."""
     study = cases is None
-    W = np.random.default_rng(0).normal(0, 0.02, size=(N_MUSCLES, 28))
+    W = _bench_map()
     out: dict = {"mj_step_us": {}, "closed_loop_step_us": {}, "ratio": {}}
     if study:
         out["mj_step_two_at_once_us"] = {}
@@ -112,11 +119,11 @@ def bench_steps(s: Settings, n_steps: int = 4000, repeats: int = 7,
         b = load_case(s, case)
         bare, closed, two = [], [], []
         for _ in range(repeats):  # interleaved so drifts in machine load hit all alike
-            us, act = _closed_loop(s, b, n_steps, W)
+            us, trial = _closed_loop(s, b, n_steps, W)
             closed.append(us)
-            bare.append(_bare_step_us(b, act))
+            bare.append(_bare_step_us(b, trial.act))
             if study:
-                two.append(_bare_step_us(b, act, at_once=STUDY_CORES))
+                two.append(_bare_step_us(b, trial.act, at_once=STUDY_CORES))
         out["mj_step_us"][case] = float(np.median(bare))
         out["closed_loop_step_us"][case] = float(np.median(closed))
         out["ratio"][case] = out["closed_loop_step_us"][case] / out["mj_step_us"][case]
@@ -131,6 +138,56 @@ def bench_steps(s: Settings, n_steps: int = 4000, repeats: int = 7,
     out["study_floor_two_at_once_s"] = floor_s(steps, out["mj_step_two_at_once_us"],
                                                STUDY_CORES)
     return out
+
+
+def _bench_map() -> np.ndarray:
+    """A fixed small random affine map over the 28 inputs (seeded: the same in every bench)."""
+    return np.random.default_rng(0).normal(0, 0.02, size=(N_MUSCLES, 28))
+
+
+def _replayer(act: np.ndarray):
+    """A controller that only writes the recorded activations of each step."""
+    rows = list(act)
+
+    def replay(t: int, q: np.ndarray, touch: np.ndarray, out: np.ndarray) -> None:
+        np.copyto(out, rows[t])
+
+    return replay
+
+
+def bench_loop(s: Settings, case: str = "floor", n_steps: int = 4000, repeats: int = 7) -> dict:
+    """Where a closed-loop step's time goes beyond the bare step, per step in microseconds
+    (medians of interleaved repeats): ``bare_us`` MuJoCo's C rollout; ``replay_us`` the same
+    controls replayed through ``run_closed_loop`` (its Python step loop, the touch copy, the
+    state read and the trial's arrays, with a controller that only copies a row); ``closed_us``
+    the loop with the study's affine controller; ``controller_us`` that controller's ``step``
+    alone on the recorded angles and touch. The replay must give the closed loop's trial bit
+    for bit (the same physics work), or this raises."""
+    b = load_case(s, case)
+    W = _bench_map()
+    res: dict[str, list[float]] = {k: [] for k in
+                                   ("bare_us", "replay_us", "closed_us", "controller_us")}
+    for _ in range(repeats):
+        us, trial = _closed_loop(s, b, n_steps, W)
+        res["closed_us"].append(us)
+        replay = _replayer(trial.act)
+        t0 = time.perf_counter()
+        again = run_closed_loop(b, replay, n_steps, what="benchmark replay")
+        res["replay_us"].append((time.perf_counter() - t0) / n_steps * 1e6)
+        if not np.array_equal(again.qpos, trial.qpos):
+            raise RuntimeError(f"replaying the closed loop's controls on {case!r} gave another "
+                               "trial: the loop's timings would not be of the same work")
+        res["bare_us"].append(_bare_step_us(b, trial.act))
+        ctl = _study_controller(s, b, n_steps, W)
+        qs, touches, out = list(trial.q), list(trial.touch), np.empty(N_MUSCLES)
+        t0 = time.perf_counter()
+        for t in range(n_steps):
+            ctl.step(t, qs[t], touches[t], out)
+        res["controller_us"].append((time.perf_counter() - t0) / n_steps * 1e6)
+    out_: dict = {"case": case, "n_steps": n_steps, "repeats": repeats}
+    out_.update({k: float(np.median(v)) for k, v in res.items()})
+    out_["min_us"] = {k: float(min(v)) for k, v in res.items()}
+    return out_
 
 
 def bench_learn(s: Settings, seed: int = 0) -> dict:
@@ -157,10 +214,15 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(prog="python -m g2p.bench", description=__doc__)
     ap.add_argument("--config", nargs="+", default=["config/config.yaml"])
     ap.add_argument("--learn", action="store_true", help="benchmark one whole curriculum")
+    ap.add_argument("--loop", metavar="CASE", nargs="?", const="floor",
+                    help="where a closed-loop step's time goes, on CASE (default floor)")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     args = ap.parse_args(argv)
     s = settings.load(*args.config)
-    res = bench_learn(s) if args.learn else bench_steps(s)
+    if args.loop is not None and args.loop not in s.cases:
+        ap.error(f"--loop: no case {args.loop!r} in the config (cases: {', '.join(s.cases)})")
+    res = (bench_learn(s) if args.learn else bench_loop(s, args.loop) if args.loop is not None
+           else bench_steps(s))
     print(json.dumps(res, indent=None if args.json else 2))
 
 

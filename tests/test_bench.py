@@ -1,0 +1,36 @@
+"""g2p.bench's closed-loop breakdown (its figures are printed, not asserted: no timed tests)."""
+
+from __future__ import annotations
+
+import pytest
+
+from g2p import bench, settings
+
+
+@pytest.fixture(scope="module")
+def tiny():
+    return settings.load("config/config.yaml", "config/tiny.yaml")
+
+
+def test_loop_breakdown_times_the_same_work(tiny):
+    res = bench.bench_loop(tiny, "floor", n_steps=300, repeats=2)
+    keys = ("bare_us", "replay_us", "closed_us", "controller_us")
+    assert all(res[k] > 0 and res["min_us"][k] > 0 for k in keys)
+    assert res["min_us"]["closed_us"] <= res["closed_us"]
+    assert (res["case"], res["n_steps"], res["repeats"]) == ("floor", 300, 2)
+
+
+def test_replay_writes_the_recorded_rows():
+    import numpy as np
+
+    act = np.arange(24.0).reshape(2, 12)
+    out = np.empty(12)
+    replay = bench._replayer(act)
+    replay(1, np.zeros(8), np.zeros(4), out)
+    assert np.array_equal(out, act[1])
+
+
+def test_loop_on_an_unknown_case_names_it(capsys):
+    with pytest.raises(SystemExit):
+        bench.main(["--config", "config/config.yaml", "config/tiny.yaml", "--loop", "moon"])
+    assert "no case 'moon'" in capsys.readouterr().err
