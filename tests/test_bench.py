@@ -34,3 +34,9 @@ def test_loop_on_an_unknown_case_names_it(capsys):
     with pytest.raises(SystemExit):
         bench.main(["--config", "config/config.yaml", "config/tiny.yaml", "--loop", "moon"])
     assert "no case 'moon'" in capsys.readouterr().err
+
+
+def test_loop_and_learn_are_one_bench_or_the_other(capsys):
+    with pytest.raises(SystemExit):
+        bench.main(["--learn", "--loop", "floor"])
+    assert "not allowed with argument" in capsys.readouterr().err

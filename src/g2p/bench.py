@@ -40,7 +40,7 @@ from g2p.body import Body, load_case
 from g2p.controller import AffineController
 from g2p.layout import N_MUSCLES
 from g2p.settings import Settings
-from g2p.sim import Trial, initial_state, run_closed_loop
+from g2p.sim import Controller, Trial, initial_state, run_closed_loop
 from g2p.tasks import desired
 
 STUDY_CORES = 2  # what `snakemake --cores 2` (README, Makefile) gives the study
@@ -145,7 +145,7 @@ def _bench_map() -> np.ndarray:
     return np.random.default_rng(0).normal(0, 0.02, size=(N_MUSCLES, 28))
 
 
-def _replayer(act: np.ndarray):
+def _replayer(act: np.ndarray) -> Controller:
     """A controller that only writes the recorded activations of each step."""
     rows = list(act)
 
@@ -213,9 +213,10 @@ def bench_learn(s: Settings, seed: int = 0) -> dict:
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(prog="python -m g2p.bench", description=__doc__)
     ap.add_argument("--config", nargs="+", default=["config/config.yaml"])
-    ap.add_argument("--learn", action="store_true", help="benchmark one whole curriculum")
-    ap.add_argument("--loop", metavar="CASE", nargs="?", const="floor",
-                    help="where a closed-loop step's time goes, on CASE (default floor)")
+    which = ap.add_mutually_exclusive_group()
+    which.add_argument("--learn", action="store_true", help="benchmark one whole curriculum")
+    which.add_argument("--loop", metavar="CASE", nargs="?", const="floor",
+                       help="where a closed-loop step's time goes, on CASE (default floor)")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     args = ap.parse_args(argv)
     s = settings.load(*args.config)
