@@ -4,16 +4,11 @@ from __future__ import annotations
 
 import pytest
 
-from g2p import bench, settings
+from g2p import bench
 
 
-@pytest.fixture(scope="module")
-def tiny():
-    return settings.load("config/config.yaml", "config/tiny.yaml")
-
-
-def test_loop_breakdown_times_the_same_work(tiny):
-    res = bench.bench_loop(tiny, "floor", n_steps=300, repeats=2)
+def test_loop_breakdown_times_the_same_work(settings):
+    res = bench.bench_loop(settings, "floor", n_steps=300, repeats=2)
     keys = ("bare_us", "replay_us", "closed_us", "controller_us")
     assert all(res[k] > 0 and res["min_us"][k] > 0 for k in keys)
     assert res["min_us"]["closed_us"] <= res["closed_us"]
@@ -30,9 +25,9 @@ def test_replay_writes_the_recorded_rows():
     assert np.array_equal(out, act[1])
 
 
-def test_loop_on_an_unknown_case_names_it(capsys):
+def test_loop_on_an_unknown_case_names_it(config_path, capsys):
     with pytest.raises(SystemExit):
-        bench.main(["--config", "config/config.yaml", "config/tiny.yaml", "--loop", "moon"])
+        bench.main(["--config", str(config_path), "--loop", "moon"])
     assert "no case 'moon'" in capsys.readouterr().err
 
 
