@@ -9,7 +9,7 @@ from g2p import bench
 
 def test_loop_breakdown_times_the_same_work(settings):
     res = bench.bench_loop(settings, "floor", n_steps=300, repeats=2)
-    keys = ("bare_us", "replay_us", "closed_us", "controller_us")
+    keys = ("bare_us", "replay_us", "closed_us", "python_closed_us", "controller_us")
     assert all(res[k] > 0 and res["min_us"][k] > 0 for k in keys)
     assert res["min_us"]["closed_us"] <= res["closed_us"]
     assert (res["case"], res["n_steps"], res["repeats"]) == ("floor", 300, 2)

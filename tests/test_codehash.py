@@ -52,6 +52,11 @@ def test_controller_change_reruns_learn_and_backward_only(pkg):
     assert got == {"learn", "backward", "stage_backward"}
 
 
+def test_compiled_loop_change_reruns_learn_and_backward_only(pkg):
+    got = changed_after(pkg, "closed_loop", lambda s: s + "\nEXTRA_CONSTANT = 1\n")
+    assert got == {"learn", "backward", "stage_backward"}
+
+
 def test_figures_change_reruns_the_figure_jobs_only(pkg):
     # the audit job draws the posture figure with g2p.figures; the audit cases do not
     got = changed_after(pkg, "figures", lambda s: s + "\nEXTRA_CONSTANT = 1\n")

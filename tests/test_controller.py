@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import tracemalloc
-
 import numpy as np
 import pytest
 
@@ -135,23 +133,32 @@ def test_tactile_off_ignores_touch():
     np.testing.assert_array_equal(run(make(d, True, False), d), run(make(d2, True, False), d2))
 
 
-def test_step_creates_no_temporary_arrays():
-    d = trial(2000, seed=6)
-    ctrl = make(d, True, True)
-    q, touch, out = np.zeros(N_JOINTS), np.zeros(N_LEGS), np.zeros(N_MUSCLES)
-    ctrl.step(0, q, touch, out)  # warm up
-    tracemalloc.start()
-    try:
-        base, _ = tracemalloc.get_traced_memory()
-        tracemalloc.reset_peak()
-        for t in range(1, 2000):
-            ctrl.step(t, q, touch, out)
-        _, peak = tracemalloc.get_traced_memory()
-    finally:
-        tracemalloc.stop()
-    # Python ints for the step counter cost ~150 bytes here; one temporary 12-float array
-    # per step would add ~260 more (measured with numpy 2.4), so this catches temporaries.
-    assert peak - base < 320
+@pytest.mark.parametrize("feedback,tactile", COMBOS)
+def test_each_activation_is_summed_in_input_order(feedback, tactile):
+    """The compiled arithmetic is plain IEEE double, left to right: the same bits on every
+    machine (no BLAS kernel, no fused multiply-add). Python's floats do the same sums."""
+    d = trial(40, seed=8)
+    ctrl = make(d, feedback, tactile)
+    got = run(ctrl, d)
+    z = [0.0] * len(ctrl.state)
+    nj, n_err = N_JOINTS, 3 * N_JOINTS if feedback else 0
+    want = np.empty_like(got)
+    for t in range(len(got)):
+        if feedback:
+            cur = nj + nj * (t & 1)
+            for j in range(nj):
+                e = float(d["q_des"][t, j]) - float(d["q_meas"][t, j])
+                z[cur + j] = e
+                z[j] = z[j] + e
+        mat = ctrl.matrices[t & 1].tolist()
+        for i in range(N_MUSCLES):
+            acc = 0.0
+            for j in range(len(z)):
+                acc += mat[i][j] * z[j]
+            want[t, i] = acc + float(ctrl.feedforward[t, i]) if z else ctrl.feedforward[t, i]
+        if tactile:
+            z[n_err:] = [float(x) for x in d["touch_meas"][t]]
+    np.testing.assert_array_equal(got, want)
 
 
 def test_writes_into_given_buffer_and_rejects_bad_shapes():

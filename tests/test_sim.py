@@ -13,6 +13,7 @@ import pytest
 from g2p import settings as settings_mod
 from g2p.babble import babble_activations, n_steps
 from g2p.body import build
+from g2p.closed_loop import run_affine
 from g2p.io import read_meta
 from g2p.layout import JOINTS, LEGS, N_JOINTS, N_LEGS, N_MUSCLES, TRIAL_COLS
 from g2p.sim import SimulationError, Trial, hold_postures, run_closed_loop, run_open_loop
@@ -259,3 +260,52 @@ def test_trial_file_carries_qpos_and_joint_names(floor_babble, bodies, tmp_path)
     back = read_trial(tmp_path / "t.parquet")
     assert back.qpos_joints == names
     np.testing.assert_array_equal(back.qpos, trial.qpos.astype(np.float32))
+
+
+def _affine(b, n: int, feedback: bool, tactile: bool):
+    from g2p.controller import AffineController
+
+    rng = np.random.default_rng(11)
+    t = np.arange(n)[:, None] * b.dt
+    q_des = 0.3 * np.sin(2 * np.pi * t + np.arange(N_JOINTS))
+    dq_des = 0.6 * np.pi * np.cos(2 * np.pi * t + np.arange(N_JOINTS))
+    ddq_des = -1.2 * np.pi**2 * q_des
+    W = rng.normal(0, 0.05, size=(N_MUSCLES, 28))
+    return AffineController(W, np.full(N_MUSCLES, 0.4), q_des, dq_des, ddq_des, b.dt,
+                            feedback, (2.0, 0.5, 0.01), tactile)
+
+
+@pytest.mark.parametrize("feedback,tactile", [(False, True), (True, False), (True, True)])
+def test_compiled_closed_loop_is_the_python_loop_bit_for_bit(bodies, feedback, tactile):
+    b = bodies["floor"]
+    n = n_steps(1.5, b.dt)
+    compiled, python = _affine(b, n, feedback, tactile), _affine(b, n, feedback, tactile)
+    fast = run_affine(b, compiled, n)
+    slow = run_closed_loop(b, python.step, n)
+    for name in ("time", "q", "dq", "ddq", "touch", "act", "torso_z", "qpos"):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(slow, name), err_msg=name)
+    assert fast.touch.sum() > 0 and np.ptp(fast.act) > 0.1  # contacts and varied controls
+    assert compiled.steps_taken == python.steps_taken == n
+    np.testing.assert_array_equal(compiled.state, python.state)
+    if feedback:
+        np.testing.assert_array_equal(compiled.commanded_velocity(),
+                                      python.commanded_velocity())
+
+
+def test_compiled_closed_loop_wants_a_fresh_controller_and_enough_trajectory(bodies):
+    b = bodies["air"]
+    ctl = _affine(b, 10, True, True)
+    with pytest.raises(ValueError, match="12 steps but the trajectory has 10"):
+        run_affine(b, ctl, 12)
+    run_affine(b, ctl, 10)
+    with pytest.raises(ValueError, match="taken no step"):
+        run_affine(b, ctl, 10)
+
+
+def test_compiled_closed_loop_reports_divergence(cfg):
+    b = _diverging_body(cfg, gear=1e6, force=1e8)
+    ctl = _affine(b, 200, True, True)
+    ctl.feedforward[:] = 1.0
+    with pytest.raises(SimulationError) as err:
+        run_affine(b, ctl, 200)
+    _assert_divergence_message(err.value, 200)

@@ -37,6 +37,7 @@ from g2p import settings
 from g2p.audit import audit_steps
 from g2p.babble import n_steps
 from g2p.body import Body, load_case
+from g2p.closed_loop import run_affine
 from g2p.controller import AffineController
 from g2p.layout import N_MUSCLES
 from g2p.settings import Settings
@@ -97,7 +98,7 @@ def _study_controller(s: Settings, b: Body, n: int, W: np.ndarray) -> AffineCont
 def _closed_loop(s: Settings, b: Body, n: int, W: np.ndarray) -> tuple[float, Trial]:
     ctl = _study_controller(s, b, n, W)
     t0 = time.perf_counter()
-    trial = run_closed_loop(b, ctl.step, n, what="benchmark")
+    trial = run_affine(b, ctl, n, what="benchmark")
     return (time.perf_counter() - t0) / n * 1e6, trial
 
 
@@ -160,16 +161,24 @@ def bench_loop(s: Settings, case: str = "floor", n_steps: int = 4000, repeats: i
     (medians of interleaved repeats): ``bare_us`` MuJoCo's C rollout; ``replay_us`` the same
     controls replayed through ``run_closed_loop`` (its Python step loop, the touch copy, the
     state read and the trial's arrays, with a controller that only copies a row); ``closed_us``
-    the loop with the study's affine controller; ``controller_us`` that controller's ``step``
-    alone on the recorded angles and touch. The replay must give the closed loop's trial bit
-    for bit (the same physics work), or this raises."""
+    the study's loop, compiled with its affine controller (``g2p.closed_loop``);
+    ``python_closed_us`` the same controller's ``step`` called from the Python loop;
+    ``controller_us`` that ``step`` alone on the recorded angles and touch. The replay and
+    the Python loop must give the compiled loop's trial bit for bit (the same physics work),
+    or this raises."""
     b = load_case(s, case)
     W = _bench_map()
-    res: dict[str, list[float]] = {k: [] for k in
-                                   ("bare_us", "replay_us", "closed_us", "controller_us")}
+    res: dict[str, list[float]] = {k: [] for k in ("bare_us", "replay_us", "closed_us",
+                                                   "python_closed_us", "controller_us")}
     for _ in range(repeats):
         us, trial = _closed_loop(s, b, n_steps, W)
         res["closed_us"].append(us)
+        ctl = _study_controller(s, b, n_steps, W)
+        t0 = time.perf_counter()
+        slow = run_closed_loop(b, ctl.step, n_steps, what="benchmark (Python loop)")
+        res["python_closed_us"].append((time.perf_counter() - t0) / n_steps * 1e6)
+        if not np.array_equal(slow.qpos, trial.qpos):
+            raise RuntimeError(f"the Python loop and the compiled loop differ on {case!r}")
         replay = _replayer(trial.act)
         t0 = time.perf_counter()
         again = run_closed_loop(b, replay, n_steps, what="benchmark replay")

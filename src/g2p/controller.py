@@ -13,7 +13,11 @@ step 0), since the current step's contacts are not known before its controls are
 
 Because the map is affine, the whole desired-trajectory part is precomputed for the trial
 (ff[t] = W @ [q_des, v_des, ddq_des, 0] + b) and each step adds a fixed matrix times a small
-state vector, which costs a handful of numpy calls into preallocated buffers.
+state vector: ``affine_controls``, compiled by numba, which the compiled trial loop
+(``g2p.closed_loop``) calls too, so a trial is the same bits from either loop. Each activation
+is its dot product summed in input order in plain IEEE double arithmetic (no fused
+multiply-add, no reassociation): the same bits on every machine, where numpy's ``dot`` went to
+the BLAS library, whose summation order depends on the processor.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 from g2p import io
 from g2p.layout import INPUT_COLS, N_JOINTS, N_KINEMATIC_INPUTS, N_LEGS, N_MUSCLES
@@ -63,6 +68,38 @@ def _check_inputs(
     return W, b, q_des, dq_des, ddq_des
 
 
+@njit(cache=True, nogil=True)
+def affine_controls(k, t, q, touch, out, feedforward, q_des, mat_even, mat_odd, z,
+                    feedback, tactile):  # pragma: no cover - compiled
+    """The 12 activations of step ``k`` (trajectory row ``t``) into ``out``; updates ``z``.
+
+    ``z`` = [S, e_a, e_b, touch_prev] as ``AffineController`` lays it out (the error blocks
+    only with feedback, the touch block only with tactile input), ``mat_even``/``mat_odd``
+    its matrices for even and odd steps, ``touch`` the reading to keep for the next step.
+    """
+    nj = q_des.shape[1]
+    n_err = 3 * nj if feedback else 0
+    if feedback:
+        cur = nj + nj * (k & 1)
+        for j in range(nj):
+            e = q_des[t, j] - q[j]
+            z[cur + j] = e
+            z[j] = z[j] + e
+    if feedback or tactile:
+        mat = mat_even if (k & 1) == 0 else mat_odd
+        for i in range(out.shape[0]):
+            acc = 0.0
+            for j in range(z.shape[0]):
+                acc += mat[i, j] * z[j]
+            out[i] = acc + feedforward[t, i]
+    else:
+        for i in range(out.shape[0]):
+            out[i] = feedforward[t, i]
+    if tactile:
+        for j in range(touch.shape[0]):
+            z[n_err + j] = touch[j]
+
+
 class AffineController:
     """Per-trial controller; ``step`` writes the 12 activations for step t into ``out``.
 
@@ -70,9 +107,11 @@ class AffineController:
     running sum of errors (dt is folded into the matrix) and the error slots e_a, e_b
     alternate between "current" and "previous" error on even and odd steps, with one
     precomputed matrix per parity. So per step, with feedback and tactile on, there is no
-    copying of the error at all: subtract, add, dot, add, copy the touch reading. Feedback
-    off leaves only the touch block (or nothing: act = ff[t]). Activations are not clipped;
-    the simulator clips them to [0, 1].
+    copying of the error at all: subtract, add, one matrix-vector product, add, keep the
+    touch reading. Feedback off leaves only the touch block (or nothing: act = ff[t]).
+    Activations are not clipped; the simulator clips them to [0, 1].
+    ``g2p.closed_loop.run_affine`` runs a whole trial of it compiled, the same bits as
+    ``step`` in ``g2p.sim.run_closed_loop``.
     """
 
     def __init__(
@@ -94,16 +133,14 @@ class AffineController:
         self.gains = tuple(float(g) for g in gains)
         kp, ki, kd = self.gains
         self._dq_des = dq_des
+        self.q_des = q_des
         # Feed-forward for the whole trial in one matmul; touch enters only through z.
-        self.feedforward = np.hstack([q_des, dq_des, ddq_des]) @ W[:, :N_KINEMATIC_INPUTS].T + b
-        # Row views made once, so a step indexes a list instead of creating array views.
-        self._ff_rows = list(self.feedforward)
-        self._q_rows = list(q_des)
+        self.feedforward = np.ascontiguousarray(
+            np.hstack([q_des, dq_des, ddq_des]) @ W[:, :N_KINEMATIC_INPUTS].T + b)
 
         wv, wt = W[:, _DQ], W[:, _TOUCH]
         n_err = 3 * N_JOINTS if self.feedback else 0
         self._z = np.zeros(n_err + (N_LEGS if self.tactile else 0))
-        self._touch_prev = self._z[n_err:]
         if self.feedback:
             self._sum_e = self._z[:N_JOINTS]
             self._e_slots = (self._z[N_JOINTS : 2 * N_JOINTS], self._z[2 * N_JOINTS : n_err])
@@ -116,28 +153,36 @@ class AffineController:
         self._t = -1
         self._k = 0  # steps taken
 
+    @property
+    def matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        """The state matrices of even and odd steps (12, len(state))."""
+        return self._mats
+
+    @property
+    def state(self) -> np.ndarray:
+        """The state vector z = [S, e_a, e_b, touch_prev] (updated in place by a step)."""
+        return self._z
+
+    @property
+    def steps_taken(self) -> int:
+        return self._k
+
+    def advance(self, n: int) -> None:
+        """Count ``n`` steps taken outside ``step`` (``g2p.closed_loop``'s, on ``state``)."""
+        self._t = self._k + n - 1
+        self._k += n
+
     def step(self, t: int, q: np.ndarray, touch: np.ndarray, out: np.ndarray) -> None:
         """Write the activations for trajectory step t into ``out`` (float64, C-contiguous, 12).
 
         ``q`` (8 joint angles, layout order) and ``touch`` (4 readings) may be views of the
-        simulator's live buffers; what is needed later is copied before returning.
+        simulator's live buffers; what is needed later is copied before returning. The
+        arithmetic is ``affine_controls``, the compiled loop's own.
         """
-        k = self._k
-        if self.feedback:
-            e = self._e_slots[k & 1]
-            np.subtract(self._q_rows[t], q, out=e)
-            np.add(self._sum_e, e, out=self._sum_e)
-            np.dot(self._mats[k & 1], self._z, out=out)
-            np.add(out, self._ff_rows[t], out=out)
-        elif self.tactile:
-            np.dot(self._mats[0], self._z, out=out)
-            np.add(out, self._ff_rows[t], out=out)
-        else:
-            np.copyto(out, self._ff_rows[t])
-        if self.tactile:
-            np.copyto(self._touch_prev, touch)
+        affine_controls(self._k, t, q, touch, out, self.feedforward, self.q_des, self._mats[0],
+                        self._mats[1], self._z, self.feedback, self.tactile)
         self._t = t
-        self._k = k + 1
+        self._k += 1
 
     def commanded_velocity(self) -> np.ndarray:
         """The velocity (8,) fed to the net at the last step; computed only when asked."""

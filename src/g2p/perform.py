@@ -12,11 +12,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from g2p.body import Body
+from g2p.closed_loop import run_affine
 from g2p.config import Configuration, rng
 from g2p.controller import AffineController
 from g2p.metrics import rmse, rmse_rel
 from g2p.settings import Feedback, Settings, Task
-from g2p.sim import DivergedError, SimulationError, Trial, run_closed_loop, run_open_loop
+from g2p.sim import DivergedError, SimulationError, Trial, run_open_loop
 from g2p.tasks import Desired, desired
 
 
@@ -60,7 +61,7 @@ def attempt(body: Body, W: np.ndarray, b: np.ndarray, conf: Configuration, feedb
     try:
         if not (conf.feedback or conf.tactile):
             return run_open_loop(body, np.clip(ctl.feedforward, 0.0, 1.0), what=label)
-        return run_closed_loop(body, ctl.step, len(target), what=label)
+        return run_affine(body, ctl, len(target), what=label)
     except SimulationError as e:
         raise DivergedError(str(e)) from e
 

@@ -11,6 +11,8 @@ one (kinematics -> activations) sample for the inverse map.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
+from typing import ClassVar
 
 import mujoco
 import numpy as np
@@ -20,8 +22,8 @@ from g2p.body import Body
 from g2p.layout import N_LEGS, N_MUSCLES
 from g2p.trial import Trial
 
-__all__ = ["DivergedError", "SimulationError", "Trial", "hold_postures", "initial_state",
-           "run_closed_loop", "run_open_loop"]
+__all__ = ["ClosedLoop", "DivergedError", "SimulationError", "Trial", "hold_postures",
+           "initial_state", "run_closed_loop", "run_open_loop"]
 
 _STATE = int(mujoco.mjtState.mjSTATE_TIME | mujoco.mjtState.mjSTATE_QPOS
              | mujoco.mjtState.mjSTATE_QVEL | mujoco.mjtState.mjSTATE_ACT)
@@ -120,21 +122,49 @@ def run_closed_loop(body: Body, controller: Controller, n_steps: int,
     Per step the loop does one controller call, one ``mj_step``, one touch copy and one
     ``mj_getState`` (state and applied controls into a preallocated row).
     """
-    m = body.model
-    d = mujoco.MjData(m)
-    q = d.qpos[body.qpos_legs]
-    touch = d.sensordata[body.touch]  # after mj_step: sensed at the state before that step
-    ctrl = d.ctrl
-    states = np.empty((n_steps, mujoco.mj_stateSize(m, _STATE_CTRL)))
-    sens = np.empty((n_steps, N_LEGS))
-    s0 = initial_state(body)
+    loop = ClosedLoop.start(body, n_steps)
+    m, d, q, touch, ctrl, states, sens = (loop.model, loop.data, loop.q, loop.touch,
+                                          loop.data.ctrl, loop.states, loop.sens)
     step, get_state = mujoco.mj_step, mujoco.mj_getState
     for t in range(n_steps):
         controller(t, q, touch, ctrl)
         step(m, d)
         sens[t] = touch
         get_state(m, d, states[t], _STATE_CTRL)  # state after the step, and the ctrl applied
-    acts = np.clip(states[:, -m.nu:], 0.0, 1.0)  # what MuJoCo applied (ctrllimited)
-    states = states[:, :-m.nu]
-    _check(body, states[:, 0], states, what)
-    return _split(body, s0, states, sens, acts)
+    return loop.trial(what)
+
+
+@dataclass
+class ClosedLoop:
+    """A closed-loop trial's simulator and record buffers, for a loop written elsewhere
+    (``run_closed_loop``'s, or the compiled one of ``g2p.closed_loop``) to fill: row t of
+    ``states`` the state after step t with the controls applied (``_STATE_CTRL``, from
+    ``mj_getState``), row t of ``sens`` the touch MuJoCo computed during step t (at the
+    state before it). ``q`` and ``touch`` are views into ``data``."""
+
+    spec: ClassVar[int] = _STATE_CTRL
+    body: Body
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    q: np.ndarray
+    touch: np.ndarray
+    states: np.ndarray
+    sens: np.ndarray
+    s0: np.ndarray
+
+    @classmethod
+    def start(cls, body: Body, n_steps: int) -> ClosedLoop:
+        m = body.model
+        d = mujoco.MjData(m)
+        return cls(body, m, d, d.qpos[body.qpos_legs],
+                   d.sensordata[body.touch],  # after mj_step: sensed at the state before it
+                   np.empty((n_steps, mujoco.mj_stateSize(m, _STATE_CTRL))),
+                   np.empty((n_steps, N_LEGS)), initial_state(body))
+
+    def trial(self, what: str) -> Trial:
+        """The filled record as a trial; raises ``SimulationError`` if it diverged."""
+        nu = self.model.nu
+        acts = np.clip(self.states[:, -nu:], 0.0, 1.0)  # what MuJoCo applied (ctrllimited)
+        states = self.states[:, :-nu]
+        _check(self.body, states[:, 0], states, what)
+        return _split(self.body, self.s0, states, self.sens, acts)
