@@ -158,3 +158,18 @@ def test_compare_tells_nan_apart_only_by_bits():
         "column x: values differ"]
     assert compare.compare_frames(a, pl.DataFrame({"x": [1.0, None, 0.0]})) == [
         "column x: values differ"]
+
+
+def test_spread_shifts_weigh_a_group_mean_against_the_seeds_spread():
+    rng = np.random.default_rng(0)
+    ref = pl.DataFrame({"task": ["a"] * 10 + ["b"] * 10, "case": "floor",
+                        "seed": list(range(10)) * 2,
+                        "rmse_rad": np.r_[rng.normal(1.0, 0.1, 10), rng.normal(2.0, 0.2, 10)]})
+    sd_a = float(ref["rmse_rad"][:10].std())
+    new = ref.with_columns(pl.when(pl.col("task") == "a").then(pl.col("rmse_rad") + sd_a)
+                           .otherwise(pl.col("rmse_rad")).alias("rmse_rad"))
+    got = compare.spread_shifts(ref, new).sort("task")
+    assert got["metric"].to_list() == ["rmse_rad", "rmse_rad"]
+    assert got["d"][0] == pytest.approx(1.0)  # shifted by one sd: same spread after
+    assert got["z"][0] == pytest.approx(np.sqrt(10 / 2))
+    assert got["d"][1] == 0.0 and got["mean_ref"][1] == got["mean_new"][1]

@@ -8,6 +8,11 @@ compared on the attempts NEW kept (``learn.keep_every_attempt`` keeps fewer than
 rows are matched by ``stage, case, refinement``. Columns only one side has (NEW's ``qpos_*``,
 REF's ``dq_*`` and ``ddq_*`` in attempt records) are listed, not compared. Exits 1 on any
 difference.
+
+``python -m g2p.compare REF NEW --spread`` is for a change that moves the numbers on purpose
+(an arithmetic change): it weighs how far each group's mean over seeds moved in the forward
+and backward tables against the spread over seeds, and lists the ANOVA rows whose
+significance changed. It reports; it does not judge (exit 0).
 """
 
 from __future__ import annotations
@@ -97,6 +102,67 @@ def compare_roots(ref: Path, new: Path) -> tuple[list[str], list[str]]:
     return diffs, notes
 
 
+#: The error columns of the forward and backward tables; every other column but ``seed``
+#: names the group (configuration, case, stage, refinement) a mean over seeds is taken in.
+METRICS = ("rmse_rad", "rmse_rel", "lsq_rmse_rad", "lsq_rmse_rel")
+ANOVA_KEYS = ("metric", "task", "curriculum", "case", "comparison", "level_a", "level_b")
+
+
+def spread_shifts(ref: pl.DataFrame, new: pl.DataFrame) -> pl.DataFrame:
+    """Per group and error column: the means over seeds before and after, the spread over
+    seeds (pooled sd), the shift in units of that spread (``d``) and of its standard error
+    (``z``: about N(0, 1) if the change only redraws each seed's rounding noise)."""
+    metrics = [m for m in METRICS if m in ref.columns and m in new.columns]
+    keys = [c for c in ref.columns if c not in (*METRICS, "seed")]
+    agg = [e for m in metrics for e in (
+        pl.col(m).filter(pl.col(m).is_finite()).mean().alias(f"{m}:mean"),
+        pl.col(m).filter(pl.col(m).is_finite()).std().alias(f"{m}:sd"),
+        pl.col(m).is_finite().sum().alias(f"{m}:n"))]
+    a = ref.group_by(keys).agg(agg)
+    b = new.group_by(keys).agg(agg)
+    both = a.join(b, on=keys, suffix=":new")
+    rows = []
+    for m in metrics:
+        ma, mb = pl.col(f"{m}:mean"), pl.col(f"{m}:mean:new")
+        sa, sb = pl.col(f"{m}:sd"), pl.col(f"{m}:sd:new")
+        na, nb = pl.col(f"{m}:n"), pl.col(f"{m}:n:new")
+        rows.append(both.select(
+            *keys, pl.lit(m).alias("metric"), ma.alias("mean_ref"), mb.alias("mean_new"),
+            ((sa**2 + sb**2) / 2).sqrt().alias("sd"),
+            ((mb - ma) / ((sa**2 + sb**2) / 2).sqrt()).alias("d"),
+            ((mb - ma) / (sa**2 / na + sb**2 / nb).sqrt()).alias("z")))
+    return pl.concat(rows)
+
+
+def spread_report(ref: Path, new: Path) -> list[str]:
+    """Lines: per table and error column, how the groups' means moved against the seeds'
+    spread; then the ANOVA rows whose stars changed."""
+    out = []
+    for table in ("forward", "backward"):
+        r = io.read_parquet(ref / "tables" / f"{table}.parquet")
+        n = io.read_parquet(new / "tables" / f"{table}.parquet")
+        shifts = spread_shifts(r, n).filter(pl.col("d").is_finite())
+        for (m,), g in shifts.group_by(["metric"], maintain_order=True):
+            ad, az = g["d"].abs(), g["z"].abs()
+            out.append(
+                f"{table} {m}: {len(g)} groups; |mean shift| / sd over seeds: median "
+                f"{ad.median():.2f}, max {ad.max():.2f}; |z| > 2 in {(az > 2).sum()} "
+                f"({(az > 2).mean():.1%}; about 4.6 % if only noise), |z| > 3 in "
+                f"{(az > 3).sum()}; mean of all groups' means {g['mean_ref'].mean():.5g} -> "
+                f"{g['mean_new'].mean():.5g}; unchanged groups "
+                f"{(g['mean_ref'] == g['mean_new']).sum()}")
+    a = io.read_parquet(ref / "tables" / "anova.parquet")
+    b = io.read_parquet(new / "tables" / "anova.parquet")
+    j = a.join(b, on=list(ANOVA_KEYS), suffix="_new")
+    moved = j.filter(pl.col("stars") != pl.col("stars_new"))
+    out.append(f"anova: {len(j)} rows matched, stars changed in {len(moved)}")
+    for row in moved.iter_rows(named=True):
+        out.append("  " + " ".join(str(row[k]) for k in ANOVA_KEYS)
+                   + f": p {row['p']:.3g} {row['stars']!r} -> {row['p_new']:.3g} "
+                     f"{row['stars_new']!r}")
+    return out
+
+
 def _short(cols: list[str]) -> str:
     return "[]" if not cols else f"[{cols[0]} .. {cols[-1]}] ({len(cols)})"
 
@@ -107,7 +173,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("ref", type=Path, help="results root before the change")
     ap.add_argument("new", type=Path, help="results root after the change")
     ap.add_argument("-v", "--verbose", action="store_true", help="list column/row notes")
+    ap.add_argument("--spread", action="store_true",
+                    help="weigh the tables' shifts against the spread over seeds (exit 0)")
     args = ap.parse_args(argv)
+    if args.spread:
+        print("\n".join(spread_report(args.ref, args.new)))
+        return 0
     diffs, notes = compare_roots(args.ref, args.new)
     n = sum(1 for p in args.ref.rglob("*") if p.suffix in (".parquet", ".npz"))
     if args.verbose:
