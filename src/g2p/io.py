@@ -24,7 +24,8 @@ import polars as pl
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-PACKAGES = ("g2p", "mujoco", "torch", "numpy", "polars", "pyarrow", "statsmodels", "snakemake")
+PACKAGES = ("g2p", "mujoco", "torch", "numba", "numpy", "polars", "pyarrow", "statsmodels",
+            "snakemake")
 META_KEY = b"g2p"
 _UMASK = os.umask(0)
 os.umask(_UMASK)
