@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 
 from g2p import bench
+from g2p import settings as settings_mod
 
 
 def test_loop_breakdown_times_the_same_work(settings):
@@ -35,3 +36,12 @@ def test_loop_and_learn_are_one_bench_or_the_other(capsys):
     with pytest.raises(SystemExit):
         bench.main(["--learn", "--loop", "floor"])
     assert "not allowed with argument" in capsys.readouterr().err
+
+
+def test_learn_bench_replays_exactly_the_curriculum_steps(config_path):
+    tiny = settings_mod.load(config_path, config_path.parent / "tiny.yaml")
+    res = bench.bench_learn(tiny)
+    assert res["learn_replay_floor_s"] > 0  # its step count checked against the run's inside
+    assert res["learn_sim_over_replay"] == pytest.approx(
+        res["learn_sim_s"] / res["learn_replay_floor_s"])
+    assert res["learn_steps"] == sum(res["learn_steps_by_case"].values())

@@ -18,6 +18,10 @@ every run, the backward tests of G2P and of the least-squares reference, the aud
 threads: what the study's two simultaneous jobs meet); ``learn_steps`` and
 ``learn_floor_s`` do the same for the one curriculum of ``--learn``, on its one core. A wall
 time is then read as a ratio to its floor: what is above 1 is Python, training and start-up.
+``learn_replay_floor_s`` prices the curriculum's steps exactly instead: every trial it ran,
+replayed on its own controls in MuJoCo's C rollout (babbling's random activations make
+costlier contacts than the task trajectory the per-case bare step is measured on), and
+``learn_sim_over_replay`` is the run's simulation time over it.
 """
 
 from __future__ import annotations
@@ -212,11 +216,36 @@ def bench_learn(s: Settings, seed: int = 0) -> dict:
     total = time.perf_counter() - t0
     bare = bench_steps(s, cases=sorted(r.timing.steps), n_steps=2000, repeats=3)["mj_step_us"]
     floor = floor_s(r.timing.steps, bare, 1)
+    replay = _replay_floor_s(s, "E2H", seed, r)
     return {"learn_total_s": total, "learn_sim_s": r.timing.sim_s,
             "learn_train_s": r.timing.train_s, "learn_steps": sum(r.timing.steps.values()),
             "learn_steps_by_case": r.timing.steps, "learn_floor_s": floor,
-            "learn_ratio": total / floor, "mj_step_us": bare, "configuration": conf.name,
+            "learn_ratio": total / floor, "mj_step_us": bare,
+            "learn_replay_floor_s": replay, "learn_sim_over_replay": r.timing.sim_s / replay,
+            "configuration": conf.name,
             "backward_rmse_deg": {a.case: float(np.degrees(a.rmse_rad)) for a in r.backward}}
+
+
+def _replay_floor_s(s: Settings, curriculum: str, seed: int, r) -> float:
+    """The curriculum's own steps in MuJoCo's C rollout: every trial it simulated (its
+    babblings, made again from their seeds, its attempts and backward tests) replayed open
+    loop on the controls it applied, so each step is priced at its own physics (a babbling
+    step makes costlier contacts than a task step). Checked against the run's step count."""
+    from g2p.babble import babble, scaling_babble
+
+    bodies = {c: load_case(s, c) for c in r.timing.steps}
+    trials = [(s.learn.scaling_case, scaling_babble(s, curriculum, seed))]
+    trials += [(c.name, babble(s, bodies[c.name], seed)) for c in s.curriculum(curriculum)]
+    trials += [(a.case, a.trial) for a in (*r.forward, *r.backward, *r.reference)
+               if a.trial is not None]
+    steps = Counter()
+    total = 0.0
+    for case, trial in trials:
+        steps[case] += len(trial.act)
+        total += _bare_step_us(bodies[case], trial.act) * len(trial.act) / 1e6
+    if dict(steps) != dict(r.timing.steps):
+        raise RuntimeError(f"replayed steps {dict(steps)} are not the run's {r.timing.steps}")
+    return total
 
 
 def main(argv: list[str] | None = None) -> None:
