@@ -5,7 +5,8 @@ shape (an affine map over the full 28-input vector plus position-error feedback 
 the bare ``mj_step`` time on the same controls (MuJoCo's C rollout, so the same contacts and
 limits are solved), each the median of several repeats, in microseconds.
 ``python -m g2p.bench --loop [CASE] --json``: that closed-loop step taken apart (the C rollout,
-the Python loop replaying the same controls, the controller alone; ``bench_loop``).
+the Python loop replaying the same controls, the compiled loop and the Python loop with the
+study's controller, the controller alone; ``bench_loop``).
 ``python -m g2p.bench --learn --json``: one whole curriculum (best configuration, cyclical, E2H,
 the config's babbling length and refinements, backward tests) on one core, in seconds.
 
@@ -212,11 +213,12 @@ def bench_learn(s: Settings, seed: int = 0) -> dict:
     torch.set_num_threads(1)
     conf = cfg_mod.Configuration(feedback=True, tactile=True, ann="multi")
     t0 = time.perf_counter()
-    r = run_curriculum(s, "E2H", "cyclical", conf, seed)
+    curriculum = "E2H"
+    r = run_curriculum(s, curriculum, "cyclical", conf, seed)
     total = time.perf_counter() - t0
     bare = bench_steps(s, cases=sorted(r.timing.steps), n_steps=2000, repeats=3)["mj_step_us"]
     floor = floor_s(r.timing.steps, bare, 1)
-    replay = _replay_floor_s(s, "E2H", seed, r)
+    replay = _replay_floor_s(s, curriculum, seed, r)
     return {"learn_total_s": total, "learn_sim_s": r.timing.sim_s,
             "learn_train_s": r.timing.train_s, "learn_steps": sum(r.timing.steps.values()),
             "learn_steps_by_case": r.timing.steps, "learn_floor_s": floor,

@@ -126,10 +126,10 @@ def spread_shifts(ref: pl.DataFrame, new: pl.DataFrame) -> pl.DataFrame:
         ma, mb = pl.col(f"{m}:mean"), pl.col(f"{m}:mean:new")
         sa, sb = pl.col(f"{m}:sd"), pl.col(f"{m}:sd:new")
         na, nb = pl.col(f"{m}:n"), pl.col(f"{m}:n:new")
+        sd = ((sa**2 + sb**2) / 2).sqrt()
         rows.append(both.select(
             *keys, pl.lit(m).alias("metric"), ma.alias("mean_ref"), mb.alias("mean_new"),
-            ((sa**2 + sb**2) / 2).sqrt().alias("sd"),
-            ((mb - ma) / ((sa**2 + sb**2) / 2).sqrt()).alias("d"),
+            sd.alias("sd"), ((mb - ma) / sd).alias("d"),
             ((mb - ma) / (sa**2 / na + sb**2 / nb).sqrt()).alias("z")))
     return pl.concat(rows)
 
