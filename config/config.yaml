@@ -110,6 +110,8 @@ ann:
   val_fraction: 0.2
   patience: 5
   batch_size: 4096                  # not stated by the paper; large batches train fast
+  batch_block: 64                   # rows kept together in each call's minibatches (README,
+                                    # Decisions); 1: every row reshuffled every epoch
   epochs_babble: 25
   epochs_refine: 5
 

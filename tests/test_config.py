@@ -62,6 +62,11 @@ def test_negative_duration(fresh_cfg):
     _raises(fresh_cfg, "babble.duration_s")
 
 
+def test_batch_block_must_divide_batch_size(fresh_cfg):
+    fresh_cfg["ann"]["batch_block"] = 48  # 4096 = 2**12
+    _raises(fresh_cfg, "ann.batch_block", "48", "4096")
+
+
 def test_zero_timestep(fresh_cfg):
     fresh_cfg["body"]["timestep"] = 0
     _raises(fresh_cfg, "body.timestep")

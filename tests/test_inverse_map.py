@@ -197,14 +197,37 @@ def test_moment_gradient_matches_autograd():
             model.w1.detach().numpy())
 
 
-def test_training_equals_minibatch_adam_with_autograd():
+def textbook_batches(n: int, p: TrainParams, epochs: int, seed: int) -> list[list[torch.Tensor]]:
+    """Each epoch's minibatches (row indices) as ``train`` is documented to draw them: the
+    seeded split, then per epoch every training row reshuffled (``batch_block`` 1), or the
+    training rows in the split's order cut into blocks once and the full blocks reshuffled,
+    the short block last."""
+    gen = torch.Generator().manual_seed(seed)
+    n_val = round(p.val_fraction * n)
+    train_idx = torch.randperm(n, generator=gen)[n_val:]
+    blk = p.batch_block
+    n_blocks = len(train_idx) // blk
+    blocks, tail = train_idx[: n_blocks * blk].view(n_blocks, blk), train_idx[n_blocks * blk :]
+    out = []
+    for _ in range(epochs):
+        if blk == 1:
+            order = train_idx[torch.randperm(len(train_idx), generator=gen)]
+        else:
+            order = torch.cat([blocks[torch.randperm(n_blocks, generator=gen)].ravel(), tail])
+        out.append([order[s : s + p.batch_size] for s in range(0, len(order), p.batch_size)])
+    return out
+
+
+@pytest.mark.parametrize("n, block", [(700, 1), (700, 16), (733, 16), (700, 64)])
+def test_training_equals_minibatch_adam_with_autograd(n, block):
     """``train`` takes the same steps as textbook minibatch training: torch.optim.Adam on
-    autograd's MSE gradient over the same seeded split and shuffles."""
+    autograd's MSE gradient over the same seeded split and minibatches (rows reshuffled, or
+    blocks of rows; 733 samples leave a short block, 64 rows make one block a batch)."""
     s = spec("multi", True)
-    X = random_inputs(700, seed=1)
+    X = random_inputs(n, seed=1)
     Y, _ = linear_plant(s, X, seed=2)
     Y = Y + np.random.default_rng(5).normal(0, 0.1, Y.shape)
-    p = params(lr=1e-2, batch_size=64)
+    p = params(lr=1e-2, batch_size=64, batch_block=block)
     model = InverseMap(s, input_scale(X), seed=3)
     ref = InverseMap(s, input_scale(X), seed=3)
     res = train(model, X, Y, epochs=3, params=p, seed=4)
@@ -213,18 +236,41 @@ def test_training_equals_minibatch_adam_with_autograd():
     weights = [ref.w1, ref.b1, ref.w2, ref.b2]
     opt = torch.optim.Adam(weights, lr=p.lr, betas=im.ADAM_BETAS, eps=im.ADAM_EPS)
     x, y = torch.as_tensor(X), torch.as_tensor(Y)
-    gen = torch.Generator().manual_seed(4)
-    n = len(X)
-    n_val = round(p.val_fraction * n)
-    train_idx = torch.randperm(n, generator=gen)[n_val:]
-    for _ in range(3):
-        order = train_idx[torch.randperm(n - n_val, generator=gen)]
-        for start in range(0, len(order), p.batch_size):
-            idx = order[start : start + p.batch_size]
+    epochs = textbook_batches(n, p, 3, seed=4)
+    n_train = n - round(p.val_fraction * n)
+    for batches in epochs:  # sizes as with reshuffled rows; together the training rows
+        assert [len(b) for b in batches] == [len(r) for r in torch.arange(n_train).split(64)]
+        assert sorted(torch.cat(batches).tolist()) == sorted(epochs[0][0].tolist()
+                                                             + torch.cat(epochs[0][1:]).tolist())
+        for idx in batches:
             opt.zero_grad()
             torch.mean((ref(x[idx]) - y[idx].float()) ** 2).backward()
             opt.step()
     torch.testing.assert_close(model.flat, ref.flat, rtol=1e-4, atol=1e-5)
+    # The steps differ with the batches: blocks are not rows reshuffled.
+    if block > 1:
+        rows_model = InverseMap(s, input_scale(X), seed=3)
+        train(rows_model, X, Y, epochs=3, params=params(lr=1e-2, batch_size=64), seed=4)
+        assert (rows_model.flat - model.flat).abs().max() > 1e-4
+
+
+def test_blocks_stay_together_and_batches_change():
+    """The minibatches ``train`` is matched against above: with blocks, the rows of one block
+    share a minibatch in every epoch, while the minibatches themselves change."""
+    p = params(batch_size=64, batch_block=16)
+    epochs = textbook_batches(700, p, 4, seed=4)
+    member = [{int(r): i for i, b in enumerate(batches) for r in b} for batches in epochs]
+    first = epochs[0][0]
+    for e in range(4):
+        assert len({member[e][int(r)] for r in first[:16]}) == 1
+    assert all(set(epochs[e][0].tolist()) != set(first.tolist()) for e in range(1, 4))
+
+
+def test_bad_batch_block_raises():
+    with pytest.raises(ValueError, match="batch_block"):
+        params(batch_size=64, batch_block=48)
+    with pytest.raises(ValueError, match="batch_block"):
+        params(batch_block=0)
 
 
 def test_warm_start_continues_training(tmp_path):

@@ -179,6 +179,10 @@ def validate(cfg: dict) -> dict:
     for key, (lo, hi) in ranges:
         if not lo < hi:
             raise ConfigError(f"config key {key!r}: lower bound {lo} must be below upper {hi}")
+    ann = cfg["ann"]
+    if ann["batch_size"] % ann["batch_block"]:
+        raise ConfigError(f"config key 'ann.batch_block': {ann['batch_block']} does not divide "
+                          f"ann.batch_size = {ann['batch_size']}; allowed: a divisor of it")
     if "injury" in cfg:
         for key in ("curriculum", "control"):
             name = cfg["injury"][key]

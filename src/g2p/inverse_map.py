@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import math
 import os
+from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -72,6 +73,8 @@ class TrainParams:
     val_fraction: float
     patience: int
     batch_size: int
+    #: Rows that share every minibatch (``train_rows``): 1 reshuffles each row every epoch.
+    batch_block: int = 1
 
     def __post_init__(self) -> None:
         if not (self.lr > 0 and math.isfinite(self.lr)):
@@ -82,6 +85,9 @@ class TrainParams:
             raise ValueError(f"patience must be >= 1, got {self.patience!r}")
         if self.batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {self.batch_size!r}")
+        if self.batch_block < 1 or self.batch_size % self.batch_block:
+            raise ValueError(f"batch_block must be a positive divisor of batch_size "
+                             f"({self.batch_size}), got {self.batch_block!r}")
 
 
 @dataclass
@@ -268,6 +274,18 @@ class _Moments:
         yy = (N_INPUTS + 1 + np.arange(N_MUSCLES)) * (N_ROW + 1)
         return cls(index, z[cols][:, :, None] * z[cols][:, None, :], yy, ins.shape[1])
 
+    def stacked(self, grams: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``blocks`` of K flattened Gram matrices (K, 41 * 41) at once, unscaled:
+        (K, G * m * m) float64 and the targets' sums of squares (K,). Sums of them are the
+        moments of the union of their rows; ``scaled`` then applies ``factor``."""
+        k = grams.shape[0]
+        return (np.take(grams, self.index.ravel(), axis=1).astype(np.float64).reshape(k, -1),
+                np.take(grams, self.yy, axis=1).astype(np.float64).sum(axis=1))
+
+    def scaled(self, moments: np.ndarray) -> np.ndarray:
+        """One row of ``stacked`` (or a sum of rows) as (G, m, m) scaled moments."""
+        return moments.reshape(self.factor.shape) * self.factor
+
     def blocks(self, gram: np.ndarray) -> tuple[np.ndarray, float]:
         """(G, m, m) float64 moments of each group's scaled rows, and the targets' sum of
         squares, from a flattened (41 * 41,) Gram matrix."""
@@ -378,9 +396,12 @@ def train_rows(
     state of the best-validation epoch are restored; the starting weights count as a
     candidate, so a warm-started call never leaves the map worse on its validation split.
 
-    Each minibatch is gathered once and reduced to its (41, 41) Gram matrix, from which the
-    loss and the exact gradient follow (``_moment_sse_and_grads``); the validation split is
-    reduced once per call, so each epoch's validation loss costs no pass over the data.
+    Minibatches (``params.batch_block``): 1 reshuffles every row each epoch and reduces each
+    minibatch to its (41, 41) Gram matrix (``_row_batches``); more sums the moments of blocks
+    of that many rows cut once per call (``_block_batches``). Either way the loss and the
+    exact gradient of each minibatch follow from its moments (``_moment_sse_and_grads``); the
+    validation split is reduced once per call, so each epoch's validation loss costs no pass
+    over the data.
     Weights and Adam moments are float32 (as checkpointed); the update arithmetic is float64.
     """
     if isinstance(epochs, bool) or not isinstance(epochs, int) or epochs < 0:
@@ -428,21 +449,12 @@ def train_rows(
     result = TrainResult()
     best = result.initial_val_loss = val_loss()
     kept = keep()
-    bs = params.batch_size
-    starts = range(0, n_train, bs)
-    buf = torch.empty((min(bs, n_train), N_ROW), dtype=torch.float32)
-    batches = [buf[: min(bs, n_train - s)] for s in starts]
-    batches_t = [b.T for b in batches]
-    gram = torch.empty((N_ROW, N_ROW), dtype=torch.float32)
-    gram_flat = gram.numpy().reshape(-1)
+    epoch_batches = (_row_batches if params.batch_block == 1 else _block_batches)(
+        rows, train_idx, params, mom, gen)
     stale = 0
     for epoch in range(1, epochs + 1):
-        order = train_idx.index_select(0, torch.randperm(n_train, generator=gen))
         total = 0.0
-        for s, xb, xb_t in zip(starts, batches, batches_t, strict=True):
-            torch.index_select(rows, 0, order[s : s + bs], out=xb)
-            torch.mm(xb_t, xb, out=gram)
-            S, yy = mom.blocks(gram_flat)
+        for S, yy in epoch_batches():
             sse = _moment_sse_and_grads(p, S, yy, mom.n_in, grad)
             if not math.isfinite(sse):
                 raise ValueError("training samples are not finite")
@@ -473,6 +485,67 @@ def train_rows(
     model.adam = AdamState(step, torch.from_numpy(m32), torch.from_numpy(v32))
     result.best_val_loss = best
     return result
+
+
+Batches = Callable[[], Iterator[tuple[np.ndarray, float]]]
+
+
+def _row_batches(rows: torch.Tensor, train_idx: torch.Tensor, params: TrainParams,
+                 mom: _Moments, gen: torch.Generator) -> Batches:
+    """Each epoch: every training row reshuffled, each minibatch gathered and reduced to its
+    Gram matrix by one matrix product."""
+    n_train, bs = len(train_idx), params.batch_size
+    starts = range(0, n_train, bs)
+    buf = torch.empty((min(bs, n_train), N_ROW), dtype=torch.float32)
+    batches = [buf[: min(bs, n_train - s)] for s in starts]
+    batches_t = [b.T for b in batches]
+    gram = torch.empty((N_ROW, N_ROW), dtype=torch.float32)
+    gram_flat = gram.numpy().reshape(-1)
+
+    def epoch() -> Iterator[tuple[np.ndarray, float]]:
+        order = train_idx.index_select(0, torch.randperm(n_train, generator=gen))
+        for s, xb, xb_t in zip(starts, batches, batches_t, strict=True):
+            torch.index_select(rows, 0, order[s : s + bs], out=xb)
+            torch.mm(xb_t, xb, out=gram)
+            yield mom.blocks(gram_flat)
+
+    return epoch
+
+
+def _block_batches(rows: torch.Tensor, train_idx: torch.Tensor, params: TrainParams,
+                   mom: _Moments, gen: torch.Generator) -> Batches:
+    """Each epoch: the call's blocks of ``batch_block`` rows reshuffled, each minibatch the
+    sum of its blocks' moments.
+
+    The training rows, in the random order of the call's split, are cut into blocks once per
+    call and each block is reduced to its moments once, so an epoch costs a sum over blocks,
+    not a pass over the rows. A minibatch is still a uniformly random set of ``batch_size``
+    rows and the batches of an epoch still partition the training rows, with the same sizes
+    as ``_row_batches``' (the block short of ``batch_block`` rows, if any, always goes last);
+    what differs is that rows of one block meet in the same minibatch in every epoch of the
+    call.
+    """
+    n_train, bs, blk = len(train_idx), params.batch_size, params.batch_block
+    n_blocks, rest = divmod(n_train, blk)
+    x = rows.index_select(0, train_idx)  # in the split's random order: cut into random blocks
+    full = x[: n_blocks * blk].view(n_blocks, blk, N_ROW)
+    moments, sq = mom.stacked(torch.bmm(full.transpose(1, 2), full).reshape(n_blocks, -1)
+                              .numpy())
+    tail = x[n_blocks * blk :]
+    tail_moments, tail_sq = mom.stacked((tail.T @ tail).reshape(1, -1).numpy())
+    per_batch = bs // blk
+    n_batches = -(-n_train // bs)
+
+    def epoch() -> Iterator[tuple[np.ndarray, float]]:
+        order = torch.randperm(n_blocks, generator=gen).numpy()
+        for b in range(n_batches):
+            pick = order[b * per_batch : (b + 1) * per_batch]
+            S, yy = moments[pick].sum(axis=0), float(sq[pick].sum())
+            if b == n_batches - 1 and rest:
+                S, yy = S + tail_moments[0], yy + float(tail_sq[0])
+            yield mom.scaled(S), yy
+
+    return epoch
 
 
 def predict(model: InverseMap, X: np.ndarray) -> np.ndarray:

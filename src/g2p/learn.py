@@ -98,7 +98,7 @@ def net_spec(ann: Ann, conf: Configuration) -> im.NetSpec:
 
 def train_params(ann: Ann) -> im.TrainParams:
     return im.TrainParams(lr=ann.lr, val_fraction=ann.val_fraction, patience=ann.patience,
-                          batch_size=ann.batch_size)
+                          batch_size=ann.batch_size, batch_block=ann.batch_block)
 
 
 def net_seed(seed: int, curriculum: str, task: str, conf: Configuration) -> int:

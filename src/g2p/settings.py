@@ -220,6 +220,7 @@ class Ann:
     val_fraction: float
     patience: int
     batch_size: int
+    batch_block: int  # rows that stay together in every minibatch of a training call
     epochs_babble: int
     epochs_refine: int
 

@@ -205,7 +205,7 @@ properties:
     type: object
     additionalProperties: false
     required: [hidden_single, hidden_multi, lr, val_fraction, patience, batch_size,
-               epochs_babble, epochs_refine]
+               batch_block, epochs_babble, epochs_refine]
     properties:
       hidden_single: {$ref: "#/$defs/posint"}
       hidden_multi: {$ref: "#/$defs/posint"}
@@ -213,6 +213,7 @@ properties:
       val_fraction: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
       patience: {$ref: "#/$defs/posint"}
       batch_size: {$ref: "#/$defs/posint"}
+      batch_block: {$ref: "#/$defs/posint"}
       epochs_babble: {$ref: "#/$defs/posint"}
       epochs_refine: {$ref: "#/$defs/posint"}
   feedback:
