@@ -173,3 +173,24 @@ def test_spread_shifts_weigh_a_group_mean_against_the_seeds_spread():
     assert got["d"][0] == pytest.approx(1.0)  # shifted by one sd: same spread after
     assert got["z"][0] == pytest.approx(np.sqrt(10 / 2))
     assert got["d"][1] == 0.0 and got["mean_ref"][1] == got["mean_new"][1]
+
+
+def test_paired_shifts_see_a_shift_the_spread_hides():
+    """Every seed moved by a tenth of the seeds' sd: d is 0.1, but paired by seed the shift is
+    certain (p far below 0.001); an unchanged group has no per-seed difference."""
+    rng = np.random.default_rng(0)
+    ref = pl.DataFrame({"task": ["a"] * 10 + ["b"] * 10, "case": "floor",
+                        "seed": list(range(10)) * 2,
+                        "rmse_rad": np.r_[rng.normal(1.0, 0.1, 10), rng.normal(2.0, 0.2, 10)]})
+    sd_a = float(ref["rmse_rad"][:10].std())
+    noise = np.r_[rng.normal(0.0, 0.001 * sd_a, 10), np.zeros(10)]
+    new = ref.with_columns(pl.when(pl.col("task") == "a")
+                           .then(pl.col("rmse_rad") + 0.1 * sd_a + noise)
+                           .otherwise(pl.col("rmse_rad")).alias("rmse_rad"))
+    spread = compare.spread_shifts(ref, new).sort("task")
+    assert spread["d"][0] == pytest.approx(0.1, abs=0.01)
+    got = compare.paired_shifts(ref, new).sort("task")
+    assert got["n"].to_list() == [10, 10]
+    assert got["mean_diff"][0] == pytest.approx(0.1 * sd_a, rel=0.05)
+    assert got["p"][0] < 1e-6
+    assert got["mean_diff"][1] == 0.0 and got["sd_diff"][1] == 0.0

@@ -134,6 +134,31 @@ def spread_shifts(ref: pl.DataFrame, new: pl.DataFrame) -> pl.DataFrame:
     return pl.concat(rows)
 
 
+def paired_shifts(ref: pl.DataFrame, new: pl.DataFrame) -> pl.DataFrame:
+    """Per group and error column, the runs matched by seed: the mean and sd of the per-seed
+    differences (new - ref), the paired t statistic and its two-sided p (Student's t, n - 1
+    degrees of freedom). Seeds share their babbling and targets before and after a change, so
+    the paired test sees a shift the seeds' own spread would hide; if a change only redraws
+    each run's noise, about 5 % of groups have p < 0.05."""
+    from scipy import stats  # statsmodels' dependency; only this report needs it
+
+    metrics = [m for m in METRICS if m in ref.columns and m in new.columns]
+    keys = [c for c in ref.columns if c not in (*METRICS, "seed")]
+    both = ref.join(new, on=[*keys, "seed"], suffix=":new")
+    rows = []
+    for m in metrics:
+        diff = (pl.col(f"{m}:new") - pl.col(m))
+        ok = pl.col(m).is_finite() & pl.col(f"{m}:new").is_finite()
+        g = both.filter(ok).group_by(keys).agg(
+            diff.mean().alias("mean_diff"), diff.std().alias("sd_diff"), pl.len().alias("n"))
+        t = (g["mean_diff"] / (g["sd_diff"] / g["n"].cast(pl.Float64).sqrt())).to_numpy()
+        with np.errstate(invalid="ignore"):
+            p = 2 * stats.t.sf(np.abs(t), (g["n"] - 1).to_numpy())
+        rows.append(g.with_columns(pl.lit(m).alias("metric"), pl.Series("t", t),
+                                   pl.Series("p", p)))
+    return pl.concat(rows)
+
+
 def spread_report(ref: Path, new: Path) -> list[str]:
     """Lines: per table and error column, how the groups' means moved against the seeds'
     spread; then the ANOVA rows whose stars changed."""
@@ -142,8 +167,12 @@ def spread_report(ref: Path, new: Path) -> list[str]:
         r = io.read_parquet(ref / "tables" / f"{table}.parquet")
         n = io.read_parquet(new / "tables" / f"{table}.parquet")
         shifts = spread_shifts(r, n).filter(pl.col("d").is_finite())
+        paired = paired_shifts(r, n)
+        keys = [c for c in shifts.columns if c in r.columns]
         for (m,), g in shifts.group_by(["metric"], maintain_order=True):
             ad, az = g["d"].abs(), g["z"].abs()
+            top = g.sort(pl.col("d").abs(), descending=True).row(0, named=True)
+            pg = paired.filter((pl.col("metric") == m) & pl.col("p").is_not_nan())
             out.append(
                 f"{table} {m}: {len(g)} groups; |mean shift| / sd over seeds: median "
                 f"{ad.median():.2f}, max {ad.max():.2f}; |z| > 2 in {(az > 2).sum()} "
@@ -151,6 +180,14 @@ def spread_report(ref: Path, new: Path) -> list[str]:
                 f"{(az > 3).sum()}; mean of all groups' means {g['mean_ref'].mean():.5g} -> "
                 f"{g['mean_new'].mean():.5g}; unchanged groups "
                 f"{(g['mean_ref'] == g['mean_new']).sum()}")
+            out.append(
+                f"  paired by seed: p < 0.05 in {(pg['p'] < 0.05).sum()} of {len(pg)} groups "
+                f"({(pg['p'] < 0.05).mean():.1%}; about 5 % if only noise), p < 0.001 in "
+                f"{(pg['p'] < 0.001).sum()}; mean per-seed difference "
+                f"{pg['mean_diff'].mean():.3g}")
+            out.append("  largest shift: " + " ".join(f"{k}={top[k]}" for k in keys)
+                       + f": {top['mean_ref']:.5g} -> {top['mean_new']:.5g} (d {top['d']:.2f},"
+                         f" z {top['z']:.2f})")
     a = io.read_parquet(ref / "tables" / "anova.parquet")
     b = io.read_parquet(new / "tables" / "anova.parquet")
     j = a.join(b, on=list(ANOVA_KEYS), suffix="_new")
