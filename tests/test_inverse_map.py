@@ -218,11 +218,12 @@ def textbook_batches(n: int, p: TrainParams, epochs: int, seed: int) -> list[lis
     return out
 
 
-@pytest.mark.parametrize("n, block", [(700, 1), (700, 16), (733, 16), (700, 64)])
+@pytest.mark.parametrize("n, block", [(700, 1), (700, 16), (733, 16), (700, 64), (50, 64)])
 def test_training_equals_minibatch_adam_with_autograd(n, block):
     """``train`` takes the same steps as textbook minibatch training: torch.optim.Adam on
     autograd's MSE gradient over the same seeded split and minibatches (rows reshuffled, or
-    blocks of rows; 733 samples leave a short block, 64 rows make one block a batch)."""
+    blocks of rows; 733 samples leave a short block, 64 rows make one block a batch, and 40
+    training rows are only a short block)."""
     s = spec("multi", True)
     X = random_inputs(n, seed=1)
     Y, _ = linear_plant(s, X, seed=2)
@@ -240,15 +241,16 @@ def test_training_equals_minibatch_adam_with_autograd(n, block):
     n_train = n - round(p.val_fraction * n)
     for batches in epochs:  # sizes as with reshuffled rows; together the training rows
         assert [len(b) for b in batches] == [len(r) for r in torch.arange(n_train).split(64)]
-        assert sorted(torch.cat(batches).tolist()) == sorted(epochs[0][0].tolist()
-                                                             + torch.cat(epochs[0][1:]).tolist())
+        assert sorted(torch.cat(batches).tolist()) == sorted(torch.cat(epochs[0]).tolist())
+        assert len(torch.cat(batches)) == n_train  # each training row once an epoch
         for idx in batches:
             opt.zero_grad()
             torch.mean((ref(x[idx]) - y[idx].float()) ** 2).backward()
             opt.step()
     torch.testing.assert_close(model.flat, ref.flat, rtol=1e-4, atol=1e-5)
-    # The steps differ with the batches: blocks are not rows reshuffled.
-    if block > 1:
+    # The steps differ with the batches: blocks are not rows reshuffled (unless one batch
+    # holds every training row, as with 40 rows).
+    if block > 1 and n_train > p.batch_size:
         rows_model = InverseMap(s, input_scale(X), seed=3)
         train(rows_model, X, Y, epochs=3, params=params(lr=1e-2, batch_size=64), seed=4)
         assert (rows_model.flat - model.flat).abs().max() > 1e-4

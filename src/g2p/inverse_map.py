@@ -279,7 +279,8 @@ class _Moments:
         (K, G * m * m) float64 and the targets' sums of squares (K,). Sums of them are the
         moments of the union of their rows; ``scaled`` then applies ``factor``."""
         k = grams.shape[0]
-        return (np.take(grams, self.index.ravel(), axis=1).astype(np.float64).reshape(k, -1),
+        return (np.take(grams, self.index.ravel(), axis=1).astype(np.float64)
+                .reshape(k, self.index.size),
                 np.take(grams, self.yy, axis=1).astype(np.float64).sum(axis=1))
 
     def scaled(self, moments: np.ndarray) -> np.ndarray:
@@ -529,10 +530,10 @@ def _block_batches(rows: torch.Tensor, train_idx: torch.Tensor, params: TrainPar
     n_blocks, rest = divmod(n_train, blk)
     x = rows.index_select(0, train_idx)  # in the split's random order: cut into random blocks
     full = x[: n_blocks * blk].view(n_blocks, blk, N_ROW)
-    moments, sq = mom.stacked(torch.bmm(full.transpose(1, 2), full).reshape(n_blocks, -1)
-                              .numpy())
+    moments, sq = mom.stacked(torch.bmm(full.transpose(1, 2), full)
+                              .reshape(n_blocks, N_ROW * N_ROW).numpy())
     tail = x[n_blocks * blk :]
-    tail_moments, tail_sq = mom.stacked((tail.T @ tail).reshape(1, -1).numpy())
+    tail_moments, tail_sq = mom.stacked((tail.T @ tail).reshape(1, N_ROW * N_ROW).numpy())
     per_batch = bs // blk
     n_batches = -(-n_train // bs)
 
