@@ -34,6 +34,13 @@ def check_ann(ann: str, tactile: bool) -> None:
         raise ConfigError("ann 'hybrid' needs tactile input (tactile: true)")
 
 
+def check_batch_block(batch_size: int, batch_block: int) -> None:
+    """The one check of ``ann.batch_block``: the blocks must tile a minibatch exactly."""
+    if batch_block < 1 or batch_size % batch_block:
+        raise ConfigError(f"batch_block {batch_block!r} is not a positive divisor of "
+                          f"batch_size {batch_size}; allowed: a divisor of it")
+
+
 @dataclass(frozen=True)
 class Configuration:
     """One level of each factor: position-error feedback, tactile input, ANN structure."""
@@ -179,10 +186,10 @@ def validate(cfg: dict) -> dict:
     for key, (lo, hi) in ranges:
         if not lo < hi:
             raise ConfigError(f"config key {key!r}: lower bound {lo} must be below upper {hi}")
-    ann = cfg["ann"]
-    if ann["batch_size"] % ann["batch_block"]:
-        raise ConfigError(f"config key 'ann.batch_block': {ann['batch_block']} does not divide "
-                          f"ann.batch_size = {ann['batch_size']}; allowed: a divisor of it")
+    try:
+        check_batch_block(cfg["ann"]["batch_size"], cfg["ann"]["batch_block"])
+    except ConfigError as err:
+        raise ConfigError(f"config key 'ann.batch_block': {err}") from None
     if "injury" in cfg:
         for key in ("curriculum", "control"):
             name = cfg["injury"][key]

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from g2p.config import check_ann
+from g2p.config import check_ann, check_batch_block
 from g2p.io import atomic_write
 from g2p.layout import (
     INPUT_COLS,
@@ -85,9 +85,7 @@ class TrainParams:
             raise ValueError(f"patience must be >= 1, got {self.patience!r}")
         if self.batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {self.batch_size!r}")
-        if self.batch_block < 1 or self.batch_size % self.batch_block:
-            raise ValueError(f"batch_block must be a positive divisor of batch_size "
-                             f"({self.batch_size}), got {self.batch_block!r}")
+        check_batch_block(self.batch_size, self.batch_block)
 
 
 @dataclass
