@@ -288,8 +288,8 @@ class _Moments:
     def blocks(self, gram: np.ndarray) -> tuple[np.ndarray, float]:
         """(G, m, m) float64 moments of each group's scaled rows, and the targets' sum of
         squares, from a flattened (41 * 41,) Gram matrix."""
-        return (np.take(gram, self.index).astype(np.float64) * self.factor,
-                float(np.take(gram, self.yy).astype(np.float64).sum()))
+        moments, sq = self.stacked(gram.reshape(1, -1))
+        return self.scaled(moments[0]), float(sq[0])
 
 
 @dataclass
