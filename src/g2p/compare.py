@@ -108,12 +108,18 @@ METRICS = ("rmse_rad", "rmse_rel", "lsq_rmse_rad", "lsq_rmse_rel")
 ANOVA_KEYS = ("metric", "task", "curriculum", "case", "comparison", "level_a", "level_b")
 
 
+def _metrics_and_groups(ref: pl.DataFrame, new: pl.DataFrame) -> tuple[list[str], list[str]]:
+    """The error columns both tables have, and the columns that name a group (all but the
+    errors and the seed)."""
+    return ([m for m in METRICS if m in ref.columns and m in new.columns],
+            [c for c in ref.columns if c not in (*METRICS, "seed")])
+
+
 def spread_shifts(ref: pl.DataFrame, new: pl.DataFrame) -> pl.DataFrame:
     """Per group and error column: the means over seeds before and after, the spread over
     seeds (pooled sd), the shift in units of that spread (``d``) and of its standard error
     (``z``: about N(0, 1) if the change only redraws each seed's rounding noise)."""
-    metrics = [m for m in METRICS if m in ref.columns and m in new.columns]
-    keys = [c for c in ref.columns if c not in (*METRICS, "seed")]
+    metrics, keys = _metrics_and_groups(ref, new)
     agg = [e for m in metrics for e in (
         pl.col(m).filter(pl.col(m).is_finite()).mean().alias(f"{m}:mean"),
         pl.col(m).filter(pl.col(m).is_finite()).std().alias(f"{m}:sd"),
@@ -142,8 +148,7 @@ def paired_shifts(ref: pl.DataFrame, new: pl.DataFrame) -> pl.DataFrame:
     each run's noise, about 5 % of groups have p < 0.05."""
     from scipy import stats  # statsmodels' dependency; only this report needs it
 
-    metrics = [m for m in METRICS if m in ref.columns and m in new.columns]
-    keys = [c for c in ref.columns if c not in (*METRICS, "seed")]
+    metrics, keys = _metrics_and_groups(ref, new)
     both = ref.join(new, on=[*keys, "seed"], suffix=":new")
     rows = []
     for m in metrics:
@@ -168,11 +173,12 @@ def spread_report(ref: Path, new: Path) -> list[str]:
         n = io.read_parquet(new / "tables" / f"{table}.parquet")
         shifts = spread_shifts(r, n).filter(pl.col("d").is_finite())
         paired = paired_shifts(r, n)
-        keys = [c for c in shifts.columns if c in r.columns]
+        _, keys = _metrics_and_groups(r, n)
         for (m,), g in shifts.group_by(["metric"], maintain_order=True):
             ad, az = g["d"].abs(), g["z"].abs()
             top = g.sort(pl.col("d").abs(), descending=True).row(0, named=True)
-            pg = paired.filter((pl.col("metric") == m) & pl.col("p").is_not_nan())
+            pm = paired.filter(pl.col("metric") == m)
+            pg = pm.filter(pl.col("p").is_not_nan())  # a group that did not move has no p
             out.append(
                 f"{table} {m}: {len(g)} groups; |mean shift| / sd over seeds: median "
                 f"{ad.median():.2f}, max {ad.max():.2f}; |z| > 2 in {(az > 2).sum()} "
@@ -184,7 +190,7 @@ def spread_report(ref: Path, new: Path) -> list[str]:
                 f"  paired by seed: p < 0.05 in {(pg['p'] < 0.05).sum()} of {len(pg)} groups "
                 f"({(pg['p'] < 0.05).mean():.1%}; about 5 % if only noise), p < 0.001 in "
                 f"{(pg['p'] < 0.001).sum()}; mean per-seed difference "
-                f"{pg['mean_diff'].mean():.3g}")
+                f"{pm['mean_diff'].mean():.3g}")
             out.append("  largest shift: " + " ".join(f"{k}={top[k]}" for k in keys)
                        + f": {top['mean_ref']:.5g} -> {top['mean_new']:.5g} (d {top['d']:.2f},"
                          f" z {top['z']:.2f})")
