@@ -120,3 +120,21 @@ def test_all_figures_names_and_no_pyplot_figures(tables, tmp_path: Path) -> None
     assert "p2p_H2E_backward_best_vs_worst.svg" in names
     assert not any("hybrid" in n for n in names)
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(names)
+
+
+def test_save_figure_lays_out_once_for_both_formats(monkeypatch, tmp_path: Path) -> None:
+    from matplotlib.layout_engine import ConstrainedLayoutEngine
+
+    from g2p.figures import FORMATS, _new_figure, save_figure
+
+    calls = []
+    execute = ConstrainedLayoutEngine.execute
+    monkeypatch.setattr(ConstrainedLayoutEngine, "execute",
+                        lambda self, fig: calls.append(fig) or execute(self, fig))
+    fig = _new_figure(3, 2)
+    fig.subplots().set_title("a title the layout makes room for")
+    written = save_figure(fig, tmp_path / "one")
+    assert [p.suffix for p in written] == [f".{f}" for f in FORMATS]
+    assert all(p.stat().st_size > 0 for p in written)
+    assert len(calls) == 1, f"laid out {len(calls)} times for {len(FORMATS)} formats"
+    assert isinstance(fig.get_layout_engine(), ConstrainedLayoutEngine)  # left as it was

@@ -23,3 +23,25 @@ def test_chunk_rule_names_the_range_it_covers():
     assert chunk_rule("stage_backward", 13, 7) == "stage_backward_seeds7to13"
     for seeds in seed_chunks(list(range(20)), 7):
         assert len({chunk_rule("backward", s, 7) for s in seeds}) == 1
+
+
+def test_loading_pauses_the_collector_then_freezes_what_it_built():
+    import gc
+
+    from g2p.jobs import loading
+
+    assert gc.isenabled()
+    frozen = gc.get_freeze_count()
+    try:
+        with loading():
+            assert not gc.isenabled(), "the collector ran during a job's heavy imports"
+            built = [[i] for i in range(1000)]  # stands for what an import builds
+        assert gc.isenabled(), "the collector stayed off after the imports"
+        assert gc.get_freeze_count() >= frozen + len(built)
+        gc.disable()  # a caller that had it off keeps it off
+        with loading():
+            pass
+        assert not gc.isenabled()
+    finally:
+        gc.enable()
+        gc.unfreeze()

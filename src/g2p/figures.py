@@ -61,20 +61,30 @@ def _new_figure(width: float, height: float) -> Figure:
 
 
 def save_figure(fig: Figure, path_stem: str | Path) -> list[Path]:
-    """Write ``path_stem``.png and .svg atomically (``io.atomic_write``)."""
+    """Write ``path_stem``.png and .svg atomically (``io.atomic_write``).
+
+    The layout is computed once, for the first format, and kept for the others: each
+    ``savefig`` with a layout engine would draw the figure an extra time to lay it out.
+    """
     stem = Path(path_stem)
     written = []
-    for fmt in FORMATS:
-        target = stem.with_name(f"{stem.name}.{fmt}")
+    engine = fig.get_layout_engine()
+    try:
+        for i, fmt in enumerate(FORMATS):
+            target = stem.with_name(f"{stem.name}.{fmt}")
 
-        def write(tmp: str, fmt: str = fmt) -> None:
-            # Fixed SVG ids and no dates keep reruns byte-identical.
-            with mpl.rc_context({"svg.hashsalt": "g2p"}):
-                metadata = {"Date": None} if fmt == "svg" else None
-                fig.savefig(tmp, format=fmt, dpi=150, metadata=metadata)
+            def write(tmp: str, fmt: str = fmt) -> None:
+                # Fixed SVG ids and no dates keep reruns byte-identical.
+                with mpl.rc_context({"svg.hashsalt": "g2p"}):
+                    metadata = {"Date": None} if fmt == "svg" else None
+                    fig.savefig(tmp, format=fmt, dpi=150, metadata=metadata)
 
-        atomic_write(target, write)
-        written.append(target)
+            atomic_write(target, write)
+            written.append(target)
+            if i == 0:
+                fig.set_layout_engine("none")
+    finally:
+        fig.set_layout_engine(engine)
     return written
 
 

@@ -11,7 +11,10 @@ Heavy modules (MuJoCo, torch) are imported inside the jobs that need them.
 
 from __future__ import annotations
 
+import atexit
 import contextlib
+import functools
+import gc
 import json
 import logging
 import os
@@ -28,10 +31,34 @@ from g2p.layout import Q_COLS
 log = logging.getLogger("g2p")
 
 
+@functools.cache
+def _freeze_at_exit() -> None:
+    """A job's process ends with its work: collecting its objects once more on the way out
+    is wasted (CPython's last collections took 0.5 s after a learning job, 0.2 s after a
+    backward test). Frozen objects are still freed by reference counting."""
+    atexit.register(gc.freeze)
+
+
+@contextlib.contextmanager
+def loading() -> Iterator[None]:
+    """A job's heavy imports with the cyclic collector paused, then frozen: what an import
+    builds lives as long as the process, so collecting over it again and again (torch's
+    import triggers dozens of collections) is wasted work in every later collection too."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
+        gc.freeze()
+
+
 @contextlib.contextmanager
 def job_log(path: str | Path | None) -> Iterator[None]:
     """Send this job's logging, stdout and stderr to its log file; one CPU thread for torch."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
+    _freeze_at_exit()
     if path is None:
         yield
         return
@@ -128,13 +155,14 @@ def learn_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed
     stage, in order); each stage's checkpoint, exported map (with the least-squares reference
     on the data so far: the stage's own backward test needs no torch), trials and forward
     errors written as the stage ends."""
-    import torch
+    with loading():
+        import torch
 
-    from g2p import inverse_map as im
-    from g2p import learn
-    from g2p.controller import save_affine
-    from g2p.tables import attempts_frame, forward_frame, kept_records
-    from g2p.trial import qpos_meta, read_trial
+        from g2p import inverse_map as im
+        from g2p import learn
+        from g2p.controller import save_affine
+        from g2p.tables import attempts_frame, forward_frame, kept_records
+        from g2p.trial import qpos_meta, read_trial
 
     torch.set_num_threads(1)
     s = settings.from_config(cfg)
@@ -189,11 +217,12 @@ def backward_job(cfg: Mapping, curriculum: str, task: str, configuration: str, s
     ``affine`` is the run's final map, or with ``stage`` the map exported at the end of that
     stage (its rows then carry ``stage`` and the stage's ``stage_case``).
     """
-    from g2p.body import load_case
-    from g2p.controller import load_affine
-    from g2p.perform import backward
-    from g2p.tables import attempts_frame, backward_frame, stage_backward_frame
-    from g2p.trial import qpos_meta
+    with loading():
+        from g2p.body import load_case
+        from g2p.controller import load_affine
+        from g2p.perform import backward
+        from g2p.tables import attempts_frame, backward_frame, stage_backward_frame
+        from g2p.trial import qpos_meta
 
     s = settings.from_config(cfg)
     conf = Configuration.parse(configuration)
@@ -255,7 +284,8 @@ def anova_job(forward: str | Path, backward: str | Path, out: str | Path,
 
 def figures_job(forward: str | Path, backward: str | Path, anova: str | Path,
                 out_dir: str | Path) -> list[Path]:
-    from g2p.figures import all_figures
+    with loading():
+        from g2p.figures import all_figures
 
     Path(out_dir).mkdir(parents=True, exist_ok=True)
     return all_figures(io.read_parquet(forward), io.read_parquet(backward),
@@ -299,7 +329,8 @@ def audit_case_job(cfg: Mapping, case: str, out_row: str | Path, out_postures: s
 
 def audit_job(cfg: Mapping, rows: list[str | Path], postures: list[str | Path],
               out_table: str | Path, out_figure: str | Path, code: str | None = None) -> None:
-    from g2p.figures import audit_figure
+    with loading():
+        from g2p.figures import audit_figure
 
     s = settings.from_config(cfg)
     table = pl.concat([io.read_parquet(p) for p in rows])
