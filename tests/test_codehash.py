@@ -60,7 +60,7 @@ def test_compiled_loop_change_reruns_learn_and_backward_only(pkg):
 def test_figures_change_reruns_the_figure_jobs_only(pkg):
     # the audit job draws the posture figure with g2p.figures; the audit cases do not
     got = changed_after(pkg, "figures", lambda s: s + "\nEXTRA_CONSTANT = 1\n")
-    assert got == {"figures", "audit", "injury_figures"}
+    assert got == {"forward_figures", "backward_figures", "audit", "injury_figures"}
 
 
 def test_io_change_reruns_every_job(pkg):
@@ -119,11 +119,11 @@ def test_a_new_package_version_changes_the_hash(pkg, monkeypatch):
     real = codehash.metadata.version
     monkeypatch.setattr(codehash.metadata, "version",
                         lambda d: "99.0" if d == "mujoco" else real(d))
-    codehash._versions.cache_clear()
+    codehash._top_versions.cache_clear()
     try:
         after = hashes(pkg)
     finally:
-        codehash._versions.cache_clear()
+        codehash._top_versions.cache_clear()
     assert {k for k in before if before[k] != after[k]} == PHYSICS
 
 

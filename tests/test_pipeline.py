@@ -305,13 +305,15 @@ def test_quick_anova_figures_summary(quick_run):
     res = quick_run / QUICK_ROOT
     anova = pl.read_parquet(res / "tables" / "anova.parquet")
     assert anova.height > 0, "anova table is empty"
-    figs = res / "figures"
-    png = {p.stem for p in figs.glob("*.png")}
-    svg = {p.stem for p in figs.glob("*.svg")}
-    assert png, f"no PNG figures in {figs}: {sorted(os.listdir(figs))}"
-    assert png == svg, f"PNG and SVG figures differ: {sorted(png ^ svg)}"
-    empty = [p.name for p in figs.glob("*.*g") if p.stat().st_size == 0]
-    assert not empty, f"empty figure files: {empty}"
+    for kind in ("forward", "backward"):
+        figs = res / "figures" / kind
+        png = {p.stem for p in figs.glob("*.png")}
+        svg = {p.stem for p in figs.glob("*.svg")}
+        assert png, f"no PNG figures in {figs}: {sorted(os.listdir(figs))}"
+        assert png == svg, f"PNG and SVG figures differ: {sorted(png ^ svg)}"
+        assert all(f"_{kind}_" in n for n in png), f"{figs} holds other figures: {sorted(png)}"
+        empty = [p.name for p in figs.glob("*.*g") if p.stat().st_size == 0]
+        assert not empty, f"empty figure files: {empty}"
     summary = res / "summary.md"
     assert summary.is_file() and summary.stat().st_size > 0, "summary.md missing or empty"
 
@@ -370,7 +372,7 @@ def test_quick_run_dirs_and_logs(quick_run, quick_grid):
             if not (logs / "scaling" / c / f"seed{seed}.log").is_file():
                 missing.append(logs / "scaling" / c / f"seed{seed}.log")
     for rel in ("tables/forward.log", "tables/backward.log", "report/anova.log",
-                "report/figures.log", "report/summary.log"):
+                "report/forward_figures.log", "report/backward_figures.log", "report/summary.log"):
         if not (logs / rel).is_file():
             missing.append(logs / rel)
     assert not missing, "missing outputs or logs:\n" + "\n".join(map(str, missing))
@@ -404,7 +406,8 @@ def test_extra_seed_dry_run_lists_only_new_seed(quick_run, quick_grid):
     jobs = dry_run_jobs(proc.stdout + proc.stderr)
     assert jobs, f"dry run lists no jobs\n{_describe(proc)}"
     per_seed = {"babble", "scaling_babble", "learn", "backward"}
-    aggregate = {"forward_table", "backward_table", "anova", "figures", "summary", "all"}
+    aggregate = {"forward_table", "backward_table", "anova", "forward_figures",
+                 "backward_figures", "summary", "all"}
     rules = {r for r, _ in jobs}
     assert rules == per_seed | aggregate, f"rules listed: {sorted(rules)}"
     old = [(r, w) for r, w in jobs if "seed" in w and w["seed"] != str(new)]
@@ -608,14 +611,17 @@ def code_copy(tiny_ref, tmp_path_factory) -> tuple[Path, dict[str, str]]:
 
 
 ALL_RULES = {"audit_case", "audit", "babble", "scaling_babble", "learn", "backward",
-             "forward_table", "backward_table", "anova", "figures", "summary"}
+             "forward_table", "backward_table", "anova", "forward_figures", "backward_figures",
+             "summary"}
 
 
 @pytest.mark.parametrize(("path", "edit", "expected"), [
     ("src/g2p/controller.py", lambda s: s + "\nEXTRA_CONSTANT = 1\n",
-     {"learn", "backward", "forward_table", "backward_table", "anova", "figures", "summary"}),
+     {"learn", "backward", "forward_table", "backward_table", "anova", "forward_figures",
+      "backward_figures", "summary"}),
     # the audit job draws its posture figure with g2p.figures (its cases do not rerun)
-    ("src/g2p/figures.py", lambda s: s + "\nEXTRA_CONSTANT = 1\n", {"figures", "audit"}),
+    ("src/g2p/figures.py", lambda s: s + "\nEXTRA_CONSTANT = 1\n",
+     {"forward_figures", "backward_figures", "audit"}),
     ("src/g2p/io.py", lambda s: s + "\nEXTRA_CONSTANT = 1\n", ALL_RULES),
     ("src/g2p/controller.py", lambda s: s.replace('"""', '"""Edited docstring. ', 1), set()),
     ("src/g2p/learn.py", lambda s: s + "\n# a comment\n", set()),

@@ -30,7 +30,8 @@ groups:
   forward_table: report
   backward_table: report
   anova: report
-  figures: report
+  forward_figures: report
+  backward_figures: report
   summary: report
 group-components:
   babbling: 12

@@ -203,19 +203,24 @@ def _strip_docstrings(tree: ast.Module) -> None:
                 stack.extend(value)
 
 
-@functools.cache
 def _versions(tops: frozenset[str]) -> dict[str, str]:
     """Installed version of the distribution(s) of each top-level import name."""
     out = {}
     for top in sorted(tops):
-        try:  # most distributions are named as they are imported; the full map is slow
-            out[top] = metadata.version(top)
-            continue
-        except metadata.PackageNotFoundError:
-            pass
-        dists = _distributions().get(top, [])
-        out.update({d: metadata.version(d) for d in dists} or {top: "not installed"})
+        out.update(_top_versions(top))
     return out
+
+
+@functools.cache
+def _top_versions(top: str) -> dict[str, str]:
+    """(cached by name: each lookup parses a package's metadata, and every rule's job imports
+    much the same packages)"""
+    try:  # most distributions are named as they are imported; the full map is slow
+        return {top: metadata.version(top)}
+    except metadata.PackageNotFoundError:
+        pass
+    dists = _distributions().get(top, [])
+    return {d: metadata.version(d) for d in dists} or {top: "not installed"}
 
 
 @functools.cache

@@ -13,7 +13,6 @@ from pathlib import Path
 
 import matplotlib as mpl
 import polars as pl
-import seaborn as sns
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
@@ -34,9 +33,17 @@ Y_LABEL = "joint-angle RMSE (deg)"
 FORMATS: tuple[str, ...] = ("png", "svg")
 
 
+def _seaborn():
+    """seaborn, for the figures drawn with it: it takes 1.6 s to import (scipy.stats and
+    pandas with it), which the audit's figure, plain matplotlib, does not pay."""
+    import seaborn
+
+    return seaborn
+
+
 def _palette(comp: Comparison) -> dict[str, tuple[float, float, float]]:
     """Fixed colours per level so every figure of a comparison reads the same way."""
-    colours = sns.color_palette("colorblind", 2)
+    colours = _seaborn().color_palette("colorblind", 2)
     return {comp.level_a.label: colours[0], comp.level_b.label: colours[1]}
 
 
@@ -109,7 +116,7 @@ def forward_figure(
     fig = _new_figure(3.0 * len(stages) + 1.0, 3.4)
     axes = fig.subplots(1, len(stages), sharey=True, squeeze=False)[0]
     for i, (ax, (stage, case)) in enumerate(zip(axes, stages, strict=True)):
-        sns.lineplot(
+        _seaborn().lineplot(
             data=data.filter(pl.col("stage") == stage).to_pandas(),
             x="refinement",
             y="rmse_deg",
@@ -159,7 +166,7 @@ def backward_figure(
     with warnings.catch_warnings():
         # seaborn 0.13 passes matplotlib 3.11's deprecated ``vert``; nothing for us to fix.
         warnings.filterwarnings("ignore", message=".*vert.*", category=DeprecationWarning)
-        sns.boxplot(
+        _seaborn().boxplot(
             data=data.to_pandas(),
             x="case",
             y="rmse_deg",
@@ -190,11 +197,38 @@ def backward_figure(
     return fig
 
 
-def _pairs(*frames: pl.DataFrame) -> list[tuple[str, str]]:
-    pairs: set[tuple[str, str]] = set()
-    for df in frames:
-        pairs.update(df.select("task", "curriculum").unique().iter_rows())
-    return sorted(pairs)
+def _pairs(df: pl.DataFrame) -> list[tuple[str, str]]:
+    return sorted(df.select("task", "curriculum").unique().iter_rows())
+
+
+def forward_figures(forward: pl.DataFrame, out_dir: str | Path) -> list[Path]:
+    """Fig. 2 for each task x curriculum x comparison with data, from the forward table alone
+    (so they are drawn while the backward tests still run): named
+    ``{out_dir}/{task}_{curriculum}_forward_{comparison}``; returns every written file."""
+    out = Path(out_dir)
+    written: list[Path] = []
+    for task, curriculum in _pairs(forward):
+        for comp in COMPARISONS:
+            if has_levels(forward, comp, task, curriculum):
+                stem = out / f"{task}_{curriculum}_forward_{comp.name}"
+                forward_figure(forward, comp, task, curriculum, stem)
+                written.extend(stem.with_name(f"{stem.name}.{f}") for f in FORMATS)
+    return written
+
+
+def backward_figures(backward: pl.DataFrame, anova: pl.DataFrame, out_dir: str | Path
+                     ) -> list[Path]:
+    """Fig. 3 for each task x curriculum x comparison with data, the ANOVA's stars above:
+    named ``{out_dir}/{task}_{curriculum}_backward_{comparison}``; returns every written file."""
+    out = Path(out_dir)
+    written: list[Path] = []
+    for task, curriculum in _pairs(backward):
+        for comp in COMPARISONS:
+            if has_levels(backward, comp, task, curriculum):
+                stem = out / f"{task}_{curriculum}_backward_{comp.name}"
+                backward_figure(backward, anova, comp, task, curriculum, stem)
+                written.extend(stem.with_name(f"{stem.name}.{f}") for f in FORMATS)
+    return written
 
 
 def all_figures(
@@ -203,24 +237,9 @@ def all_figures(
     anova: pl.DataFrame,
     out_dir: str | Path,
 ) -> list[Path]:
-    """Every forward and backward figure for each task x curriculum x comparison with data.
-
-    Named ``{out_dir}/{task}_{curriculum}_forward_{comparison}`` (and ``_backward_``); returns
-    every written file (PNG and SVG).
-    """
-    out = Path(out_dir)
-    written: list[Path] = []
-    for task, curriculum in _pairs(forward, backward):
-        for comp in COMPARISONS:
-            if has_levels(forward, comp, task, curriculum):
-                stem = out / f"{task}_{curriculum}_forward_{comp.name}"
-                forward_figure(forward, comp, task, curriculum, stem)
-                written.extend(stem.with_name(f"{stem.name}.{f}") for f in FORMATS)
-            if has_levels(backward, comp, task, curriculum):
-                stem = out / f"{task}_{curriculum}_backward_{comp.name}"
-                backward_figure(backward, anova, comp, task, curriculum, stem)
-                written.extend(stem.with_name(f"{stem.name}.{f}") for f in FORMATS)
-    return written
+    """Every forward and backward figure into one folder (the pipeline draws the two kinds in
+    two jobs, into ``figures/forward`` and ``figures/backward``)."""
+    return forward_figures(forward, out_dir) + backward_figures(backward, anova, out_dir)
 
 
 def audit_figure(postures: pl.DataFrame, task_box: Cyclical, path: Path) -> Figure:
@@ -277,7 +296,7 @@ def injury_forward_figure(forward: pl.DataFrame, task: str, curricula: tuple[str
     nrow = -(-len(confs) // ncol)
     fig = _new_figure(3.2 * ncol + 0.5, 2.8 * nrow + 0.6)
     axes = fig.subplots(nrow, ncol, sharex=True, sharey=True, squeeze=False).ravel()
-    colours = dict(zip(curricula, sns.color_palette("colorblind", 2), strict=True))
+    colours = dict(zip(curricula, _seaborn().color_palette("colorblind", 2), strict=True))
     first = steps.group_by("stage").agg(pl.col("attempt").min()).sort("stage")
     starts = dict(first.iter_rows())
     labels = {s: c for s, c in df.filter(pl.col("curriculum") == curricula[0])

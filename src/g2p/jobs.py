@@ -282,14 +282,21 @@ def anova_job(forward: str | Path, backward: str | Path, out: str | Path,
     io.write_parquet(df, out, io.provenance(io.read_meta(forward)["config_hash"], None, code))
 
 
-def figures_job(forward: str | Path, backward: str | Path, anova: str | Path,
-                out_dir: str | Path) -> list[Path]:
+def forward_figures_job(forward: str | Path, out_dir: str | Path) -> list[Path]:
     with loading():
-        from g2p.figures import all_figures
+        from g2p.figures import forward_figures
 
     Path(out_dir).mkdir(parents=True, exist_ok=True)
-    return all_figures(io.read_parquet(forward), io.read_parquet(backward),
-                       io.read_parquet(anova), Path(out_dir))
+    return forward_figures(io.read_parquet(forward), Path(out_dir))
+
+
+def backward_figures_job(backward: str | Path, anova: str | Path, out_dir: str | Path
+                         ) -> list[Path]:
+    with loading():
+        from g2p.figures import backward_figures
+
+    Path(out_dir).mkdir(parents=True, exist_ok=True)
+    return backward_figures(io.read_parquet(backward), io.read_parquet(anova), Path(out_dir))
 
 
 def summary_job(forward: str | Path, backward: str | Path, anova: str | Path, out: str | Path,

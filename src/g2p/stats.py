@@ -12,7 +12,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import polars as pl
-from statsmodels.stats.oneway import anova_oneway
 
 #: Columns that identify one configuration (plus its task and curriculum).
 CONFIG_COLS: tuple[str, ...] = ("curriculum", "task", "feedback", "tactile", "ann")
@@ -216,6 +215,10 @@ def oneway_anova(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
     Degenerate: either group has fewer than 2 values, or both have zero variance (F undefined
     or infinite, which would otherwise be reported as a spurious p = 0).
     """
+    # statsmodels takes a second to import (scipy.stats with it): imported here, where a test
+    # is run, so the figures and the summary, which only read this module's comparisons, skip it
+    from statsmodels.stats.oneway import anova_oneway
+
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     if a.size < 2 or b.size < 2 or (np.ptp(a) == 0 and np.ptp(b) == 0):

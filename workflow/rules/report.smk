@@ -11,6 +11,7 @@ rule anova:
         code=code("anova.py"),
     log:
         logs("report/anova.log"),
+    priority: 1
     threads: 1
     conda:
         "../envs/g2p.yaml"
@@ -21,22 +22,24 @@ rule anova:
         "../scripts/anova.py"
 
 
-rule figures:
+# Figures in two jobs: the forward curves need only the forward table, so they are drawn while
+# the backward tests run; the backward box plots wait for the ANOVA's stars. The ANOVA and the
+# backward figures end every run, one after the other: they go before any other job ready with
+# them (priority), so the figures and summary that do not wait for them fill the other core.
+rule forward_figures:
     input:
         forward=results("tables/forward.parquet"),
-        backward=results("tables/backward.parquet"),
-        anova=results("tables/anova.parquet"),
     output:
         report(
-            directory(results("figures")),
+            directory(results("figures/forward")),
             patterns=["{name}.png"],
             caption="../report/figures.rst",
             category="Figures",
         ),
     params:
-        code=code("figures.py"),
+        code=code("forward_figures.py"),
     log:
-        logs("report/figures.log"),
+        logs("report/forward_figures.log"),
     threads: 1
     conda:
         "../envs/g2p.yaml"
@@ -44,7 +47,33 @@ rule figures:
         mem_mb=1500,
         runtime=10,
     script:
-        "../scripts/figures.py"
+        "../scripts/forward_figures.py"
+
+
+rule backward_figures:
+    input:
+        backward=results("tables/backward.parquet"),
+        anova=results("tables/anova.parquet"),
+    output:
+        report(
+            directory(results("figures/backward")),
+            patterns=["{name}.png"],
+            caption="../report/figures.rst",
+            category="Figures",
+        ),
+    params:
+        code=code("backward_figures.py"),
+    log:
+        logs("report/backward_figures.log"),
+    priority: 1
+    threads: 1
+    conda:
+        "../envs/g2p.yaml"
+    resources:
+        mem_mb=1500,
+        runtime=10,
+    script:
+        "../scripts/backward_figures.py"
 
 
 rule summary:

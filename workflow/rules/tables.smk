@@ -29,6 +29,7 @@ rule backward_table:
         code=code("concat_tables.py"),
     log:
         logs("tables/backward.log"),
+    priority: 1  # the serial tail: backward table, ANOVA, backward figures (report.smk)
     threads: 1
     conda:
         "../envs/g2p.yaml"
