@@ -25,19 +25,37 @@ def test_chunk_rule_names_the_range_it_covers():
         assert len({chunk_rule("backward", s, 7) for s in seeds}) == 1
 
 
-def test_loading_pauses_the_collector_then_freezes_what_it_built():
+def test_loading_pauses_the_collector_then_freezes_what_its_imports_built(tmp_path,
+                                                                         monkeypatch):
     import gc
+    import importlib
+    import sys
 
     from g2p.jobs import loading
 
+    (tmp_path / "g2p_test_heavy_module.py").write_text(
+        "import weakref\n"
+        "class Cycle:\n    pass\n"
+        "_garbage = Cycle()\n_garbage.me = _garbage\n"  # import-time garbage, in a cycle
+        "GARBAGE = weakref.ref(_garbage)\ndel _garbage\n"
+        "TABLE = [[i] for i in range(1000)]\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
     assert gc.isenabled()
     frozen = gc.get_freeze_count()
     try:
         with loading():
             assert not gc.isenabled(), "the collector ran during a job's heavy imports"
-            built = [[i] for i in range(1000)]  # stands for what an import builds
+            heavy = importlib.import_module("g2p_test_heavy_module")
         assert gc.isenabled(), "the collector stayed off after the imports"
-        assert gc.get_freeze_count() >= frozen + len(built)
+        assert gc.get_freeze_count() >= frozen + len(heavy.TABLE), "the import was not frozen"
+        assert heavy.GARBAGE() is None, "the import's garbage was frozen, not collected"
+        # the next run in the process imports nothing: its garbage must stay collectable
+        frozen = gc.get_freeze_count()
+        with loading():
+            import g2p_test_heavy_module  # noqa: F401  (already imported)
+            garbage = [[i] for i in range(1000)]
+        assert gc.get_freeze_count() == frozen, "froze objects no import built"
+        del garbage
         gc.disable()  # a caller that had it off keeps it off
         with loading():
             pass
@@ -45,3 +63,4 @@ def test_loading_pauses_the_collector_then_freezes_what_it_built():
     finally:
         gc.enable()
         gc.unfreeze()
+        sys.modules.pop("g2p_test_heavy_module", None)

@@ -18,6 +18,7 @@ import gc
 import json
 import logging
 import os
+import sys
 import time
 from collections.abc import Iterator, Mapping
 from pathlib import Path
@@ -43,7 +44,13 @@ def _freeze_at_exit() -> None:
 def loading() -> Iterator[None]:
     """A job's heavy imports with the cyclic collector paused, then frozen: what an import
     builds lives as long as the process, so collecting over it again and again (torch's
-    import triggers dozens of collections) is wasted work in every later collection too."""
+    import triggers dozens of collections) is wasted work in every later collection too.
+
+    The imports' own garbage is collected once before the freeze (frozen, torch's would stay:
+    a learning job of 7 seeds peaked at 809 MB against 711 MB), and only when the block
+    imported a module: the next seed's run in the same process imports nothing, and freezing
+    then would keep the last run's garbage cycles for good."""
+    modules = len(sys.modules)
     enabled = gc.isenabled()
     gc.disable()
     try:
@@ -51,7 +58,9 @@ def loading() -> Iterator[None]:
     finally:
         if enabled:
             gc.enable()
-        gc.freeze()
+        if len(sys.modules) > modules:
+            gc.collect()
+            gc.freeze()
 
 
 @contextlib.contextmanager
