@@ -9,6 +9,7 @@ half-written figure.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 
 import matplotlib as mpl
@@ -201,34 +202,37 @@ def _pairs(df: pl.DataFrame) -> list[tuple[str, str]]:
     return sorted(df.select("task", "curriculum").unique().iter_rows())
 
 
+def _each_comparison(df: pl.DataFrame, kind: str, out_dir: str | Path,
+                     draw: Callable[[Comparison, str, str, Path], object]) -> list[Path]:
+    """``draw(comparison, task, curriculum, stem)`` for each task x curriculum x comparison
+    whose two levels have rows in ``df``, stem ``{out_dir}/{task}_{curriculum}_{kind}_{name}``;
+    returns every written file (PNG and SVG)."""
+    written: list[Path] = []
+    for task, curriculum in _pairs(df):
+        for comp in COMPARISONS:
+            if has_levels(df, comp, task, curriculum):
+                stem = Path(out_dir) / f"{task}_{curriculum}_{kind}_{comp.name}"
+                draw(comp, task, curriculum, stem)
+                written.extend(stem.with_name(f"{stem.name}.{f}") for f in FORMATS)
+    return written
+
+
 def forward_figures(forward: pl.DataFrame, out_dir: str | Path) -> list[Path]:
     """Fig. 2 for each task x curriculum x comparison with data, from the forward table alone
     (so they are drawn while the backward tests still run): named
     ``{out_dir}/{task}_{curriculum}_forward_{comparison}``; returns every written file."""
-    out = Path(out_dir)
-    written: list[Path] = []
-    for task, curriculum in _pairs(forward):
-        for comp in COMPARISONS:
-            if has_levels(forward, comp, task, curriculum):
-                stem = out / f"{task}_{curriculum}_forward_{comp.name}"
-                forward_figure(forward, comp, task, curriculum, stem)
-                written.extend(stem.with_name(f"{stem.name}.{f}") for f in FORMATS)
-    return written
+    return _each_comparison(forward, "forward", out_dir,
+                            lambda comp, task, cur, stem: forward_figure(forward, comp, task,
+                                                                         cur, stem))
 
 
 def backward_figures(backward: pl.DataFrame, anova: pl.DataFrame, out_dir: str | Path
                      ) -> list[Path]:
     """Fig. 3 for each task x curriculum x comparison with data, the ANOVA's stars above:
     named ``{out_dir}/{task}_{curriculum}_backward_{comparison}``; returns every written file."""
-    out = Path(out_dir)
-    written: list[Path] = []
-    for task, curriculum in _pairs(backward):
-        for comp in COMPARISONS:
-            if has_levels(backward, comp, task, curriculum):
-                stem = out / f"{task}_{curriculum}_backward_{comp.name}"
-                backward_figure(backward, anova, comp, task, curriculum, stem)
-                written.extend(stem.with_name(f"{stem.name}.{f}") for f in FORMATS)
-    return written
+    return _each_comparison(backward, "backward", out_dir,
+                            lambda comp, task, cur, stem: backward_figure(backward, anova, comp,
+                                                                          task, cur, stem))
 
 
 def all_figures(
