@@ -256,6 +256,23 @@ def test_training_equals_minibatch_adam_with_autograd(n, block):
         assert (rows_model.flat - model.flat).abs().max() > 1e-4
 
 
+def test_blocks_reduced_a_chunk_at_a_time_train_the_same_bits(monkeypatch):
+    """The blocks' moments are reduced ``BLOCK_CHUNK`` blocks at a time to bound a call's
+    memory; any chunk size (one block, a few with a short last chunk, all at once) trains
+    the same weights bit for bit."""
+    s = spec("single", True)
+    X = random_inputs(2000, seed=1)
+    Y, _ = linear_plant(s, X, seed=2)
+    p = params(batch_size=64, batch_block=16)  # 100 blocks of training rows, a short tail
+    flats = []
+    for chunk in (1, 7, 10_000):
+        monkeypatch.setattr(im, "BLOCK_CHUNK", chunk)
+        model = InverseMap(s, input_scale(X), seed=3)
+        train(model, X, Y + 0.01 * X[:, :12], epochs=3, params=p, seed=4)
+        flats.append(model.flat.clone())
+    assert torch.equal(flats[0], flats[1]) and torch.equal(flats[0], flats[2])
+
+
 def test_blocks_stay_together_and_batches_change():
     """The minibatches ``train`` is matched against above: with blocks, the rows of one block
     share a minibatch in every epoch, while the minibatches themselves change."""

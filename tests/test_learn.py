@@ -76,6 +76,31 @@ def test_same_seed_same_errors_other_seed_differs(best_run, short_cfg):
     assert [a.rmse_rad for a in other.forward] != [a.rmse_rad for a in best_run.forward]
 
 
+def test_read_babblings_and_dropped_records_give_the_same_run(best_run, short_cfg):
+    """As the pipeline runs it: babblings as readers, each called once, when its stage
+    starts; with ``keep_records=False`` every stage still reaches ``on_stage`` with its
+    per-step records, and the run keeps only the errors. Same errors as the default run."""
+    conf = Configuration(feedback=True, tactile=True, ann="multi")
+    babblings = {c: learn.babble(short_cfg, load_case(short_cfg, c), 3) for c in ("air", "floor")}
+    reads, handed = [], []
+
+    def reader(case):
+        def read():
+            reads.append((case, len(handed)))
+            return babblings[case]
+        return read
+
+    r = learn.run_curriculum(
+        short_cfg, "short", "cyclical", conf, seed=3,
+        babblings={c: reader(c) for c in babblings}, keep_records=False,
+        on_stage=lambda k, case, att, m, ref: handed.append([a.trial for a in att]))
+    assert reads == [("air", 0), ("floor", 1)]  # one read per stage, as the stage starts
+    assert all(t is not None for stage in handed for t in stage)
+    assert all(a.trial is None for a in r.forward)
+    assert [a.rmse_rad for a in r.forward] == [a.rmse_rad for a in best_run.forward]
+    assert [a.rmse_rad for a in r.backward] == [a.rmse_rad for a in best_run.backward]
+
+
 def test_babbling_is_shared_by_configurations(short_cfg):
     floor, air = load_case(short_cfg, "floor"), load_case(short_cfg, "air")
     a = learn.babble(short_cfg, floor, 5)

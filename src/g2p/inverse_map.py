@@ -511,6 +511,11 @@ def _row_batches(rows: torch.Tensor, train_idx: torch.Tensor, params: TrainParam
     return epoch
 
 
+#: Blocks ``_block_batches`` reduces at once (its rows and Gram matrices in float32): small
+#: against a call's moments, large enough that one ``bmm`` covers many blocks.
+BLOCK_CHUNK = 256
+
+
 def _block_batches(rows: torch.Tensor, train_idx: torch.Tensor, params: TrainParams,
                    mom: _Moments, gen: torch.Generator) -> Batches:
     """Each epoch: the call's blocks of ``batch_block`` rows reshuffled, each minibatch the
@@ -526,11 +531,16 @@ def _block_batches(rows: torch.Tensor, train_idx: torch.Tensor, params: TrainPar
     """
     n_train, bs, blk = len(train_idx), params.batch_size, params.batch_block
     n_blocks, rest = divmod(n_train, blk)
-    x = rows.index_select(0, train_idx)  # in the split's random order: cut into random blocks
-    full = x[: n_blocks * blk].view(n_blocks, blk, N_ROW)
-    moments, sq = mom.stacked(torch.bmm(full.transpose(1, 2), full)
-                              .reshape(n_blocks, N_ROW * N_ROW).numpy())
-    tail = x[n_blocks * blk :]
+    # The rows in the split's random order, cut into random blocks, reduced a chunk of blocks
+    # at a time: the call holds its float64 moments, not a copy of the rows and their Grams.
+    moments = np.empty((n_blocks, mom.index.size))
+    sq = np.empty(n_blocks)
+    for s in range(0, n_blocks, BLOCK_CHUNK):
+        e = min(s + BLOCK_CHUNK, n_blocks)
+        x = rows.index_select(0, train_idx[s * blk : e * blk]).view(e - s, blk, N_ROW)
+        moments[s:e], sq[s:e] = mom.stacked(torch.bmm(x.transpose(1, 2), x)
+                                            .reshape(e - s, N_ROW * N_ROW).numpy())
+    tail = rows.index_select(0, train_idx[n_blocks * blk :])
     tail_moments, tail_sq = mom.stacked((tail.T @ tail).reshape(1, N_ROW * N_ROW).numpy())
     per_batch = bs // blk
     n_batches = -(-n_train // bs)

@@ -185,7 +185,9 @@ def learn_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed
     scale = learn.input_scale(read_trial(scaling))
     keys = [settings.stage_key(c, k) for c, k in zip(cases, settings.repeats(cases),
                                                       strict=True)]
-    trials = {k: read_trial(p) for k, p in zip(keys, babblings, strict=True)}
+    for p in babblings:  # every input readable before the run starts; each read at its stage
+        io.read_meta(p)
+    trials = {k: functools.partial(read_trial, p) for k, p in zip(keys, babblings, strict=True)}
     stages = Path(out_stages)
 
     def write_stage(stage: int, case: str, attempts: list, model: im.InverseMap,
@@ -203,7 +205,7 @@ def learn_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed
 
     t0 = time.perf_counter()
     r = learn.run_curriculum(s, curriculum, task, conf, seed, babblings=trials, scale=scale,
-                             on_stage=write_stage, backward_test=False)
+                             on_stage=write_stage, backward_test=False, keep_records=False)
     im.save_checkpoint(r.model, out_model, {**labels, "stage": len(cases) - 1})
     save_affine(out_affine, *im.to_affine(r.model), *r.reference_map, {**meta, **labels})
     io.write_parquet(forward_frame(r.forward, labels), out_forward, meta)

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import torch
@@ -141,6 +141,7 @@ def learn_case(settings: Settings, body: Body, model: im.InverseMap, data: Datas
     if stage > 0:
         run(0)
     data.add(babbling)
+    del babbling  # its rows are in ``data``: a stage holds no more than its own attempts
     train(ann.epochs_babble, 0)
     for r in range(1, n_refine + 2):
         a = run(r)
@@ -184,16 +185,23 @@ StageCallback = Callable[[int, str, list[Attempt], im.InverseMap,
                           tuple[np.ndarray, np.ndarray]], None]
 
 
+#: A stage's babbling, or a function that reads it when its stage starts.
+Babbling = Trial | Callable[[], Trial]
+
+
 def run_curriculum(settings: Settings, curriculum: str, task: str, conf: Configuration,
-                   seed: int, babblings: Mapping[str, Trial] | None = None,
+                   seed: int, babblings: Mapping[str, Babbling] | None = None,
                    scale: np.ndarray | None = None, on_stage: StageCallback | None = None,
-                   backward_test: bool = True) -> CurriculumResult:
+                   backward_test: bool = True, keep_records: bool = True) -> CurriculumResult:
     """One run: every case of the curriculum in order, then (optionally) the backward test.
 
-    The pipeline passes the babblings (keyed by ``settings.stage_key``) and the input scale
-    it read from its inputs, writes each stage from ``on_stage`` and leaves the backward test
-    to its own job; library use, the tests and the benchmark let it babble and test in
-    process. The backward test covers ``settings.backward_cases(curriculum)``.
+    The pipeline passes the babblings (keyed by ``settings.stage_key``; as readers, so a run
+    holds one stage's babbling at a time, not the curriculum's) and the input scale it read
+    from its inputs, writes each stage from ``on_stage`` and leaves the backward test to its
+    own job; library use, the tests and the benchmark let it babble and test in process. The
+    backward test covers ``settings.backward_cases(curriculum)``. ``keep_records=False``:
+    once a stage is handed to ``on_stage``, its attempts in ``forward`` keep their errors and
+    drop their per-step records (``trial`` None), so a run's memory holds one stage's records.
     """
     timing = Timing()
     bodies = [load_case(settings, c.name) for c in settings.curriculum(curriculum)]
@@ -214,12 +222,15 @@ def run_curriculum(settings: Settings, curriculum: str, task: str, conf: Configu
     forward: list[Attempt] = []
     ref = None  # the reference on the data so far, fitted once per stage when asked for
     for stage, (body, k) in enumerate(zip(bodies, reps, strict=True)):
+        babbling = babblings.pop(stage_key(body.case, k))
         attempts = learn_case(settings, body, model, data, conf, task, stage, seed,
-                              babblings[stage_key(body.case, k)], timing, repeat=k)
-        forward += attempts
+                              babbling() if callable(babbling) else babbling, timing, repeat=k)
         if on_stage is not None:
             ref = reference_map(model, data)
             on_stage(stage, body.case, attempts, model, ref)
+            if not keep_records:
+                attempts = [replace(a, trial=None) for a in attempts]
+        forward += attempts
     if ref is None:  # the last stage's reference is the run's: same rows, same structure
         ref = reference_map(model, data)
     back, ref_back = [], []
