@@ -28,7 +28,7 @@ for CHUNK in SEED_CHUNKS:
         conda:
             "../envs/g2p.yaml"
         resources:
-            mem_mb=500,
+            mem_mb=750,  # a job of 7 seeds peaked at 412 MiB in the full study (2026-12-18)
             runtime=5 * len(CHUNK),
         script:
             "../scripts/backward.py"
@@ -62,7 +62,7 @@ for CHUNK in SEED_CHUNKS:
         conda:
             "../envs/g2p.yaml"
         resources:
-            mem_mb=500,
+            mem_mb=750,  # a job of 7 seeds peaked at 412 MiB in the full study (2026-12-18)
             runtime=5 * len(CHUNK),
         script:
             "../scripts/stage_backward.py"
