@@ -62,7 +62,7 @@ for CHUNK in SEED_CHUNKS:
         conda:
             "../envs/g2p.yaml"
         resources:
-            mem_mb=750,  # a job of 7 seeds peaked at 412 MiB in the full study (2026-12-18)
+            mem_mb=750,  # as the backward rule's (not run by the default study: unmeasured)
             runtime=5 * len(CHUNK),
         script:
             "../scripts/stage_backward.py"
