@@ -13,6 +13,7 @@ include: "workflow/rules/audit.smk"
 include: "workflow/rules/babble.smk"
 include: "workflow/rules/learn.smk"
 include: "workflow/rules/backward.smk"
+include: "workflow/rules/ceiling.smk"
 include: "workflow/rules/tables.smk"
 include: "workflow/rules/report.smk"
 include: "workflow/rules/injury.smk"
@@ -33,6 +34,7 @@ rule all:
                 [results("tables/replication.parquet"), results("replication.md")],
                 [results("audit/body.parquet"), results("audit/postures.png")],
                 *([t] for t in INJURY_TARGETS),
+                *([t] for t in CEILING_TARGETS),
             ]
         ),
     default_target: True

@@ -185,6 +185,18 @@ study:
     - {feedback: false, tactile: true,  ann: hybrid}
     - {feedback: true,  tactile: true,  ann: hybrid}
 
+# The learnable-ceiling reference (docs/methods.md, The references): for the runs of `seeds`,
+# a nonlinear net of `hidden_units` (a per-leg structure: split evenly over its legs' nets)
+# trained on the run's final rows until its validation loss stops falling (ann.patience), at
+# most `max_epochs`, then run through the same backward test as the map. None in the default
+# study; the nonlinear presets (config/nonlinear.yaml) run it on seeds 0-4.
+ceiling:
+  seeds: []
+  activation: tanh
+  hidden_units: 128
+  max_epochs: 500
+  batch_size: 4096
+
 # The body audit (docs/body.md)
 audit:
   n_postures: 300

@@ -266,7 +266,7 @@ def short_tanh(short_tanh_cfg) -> settings_mod.Settings:
     return settings_mod.from_config(short_tanh_cfg)
 
 
-@pytest.mark.parametrize("conf_name", ["fb1-tac1-multi", "fb0-tac0-single"])
+@pytest.mark.parametrize("conf_name", ["fb1-tac1-multi-tanh", "fb0-tac0-single-tanh"])
 def test_a_nonlinear_curriculum_runs_and_its_checkpoint_round_trips(short_tanh, short_tanh_cfg,
                                                                    conf_name, tmp_path):
     import polars as pl

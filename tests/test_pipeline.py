@@ -785,3 +785,38 @@ def test_mjcf_finger_runs_every_stage_with_its_own_columns_and_claims(tmp_path):
     assert (res / "audit" / "body.parquet").is_file()
     assert sorted(p.stem for p in (res / "figures" / "backward").glob("*.png")) == [
         "cyclical_tiny_backward_best_vs_worst", "cyclical_tiny_backward_feedback"]
+
+
+# --- the map's form as a factor, with the learnable ceiling (the tiny nonlinear preset) ----------
+
+NONLINEAR_TINY = (*TINY, "config/nonlinear_tiny.yaml")
+
+
+def test_nonlinear_tiny_has_the_form_as_a_factor_and_linear_runs_as_without_it(tiny_ref,
+                                                                              tmp_path):
+    """The tiny preset with a tanh twin of each configuration and the ceiling on seed 0: the
+    tables get the map's form as a column, the ANOVA tests it, the ceiling's jobs run for seed
+    0 only and the limits page names each cell's limit; the linear runs are the tiny preset's,
+    bit for bit (a nonlinear configuration beside them changes none of them)."""
+    work = copy_workflow(tmp_path / "nonlinear")
+    smk(work, *CORES, *NONLINEAR_TINY, timeout=TINY_TIMEOUT)
+    root = Path("results") / "nonlinear_tiny"
+    t = tables(work, root)
+    bwd = t["backward"]
+    assert bwd.columns[:6] == ["curriculum", "task", "feedback", "tactile", "ann", "activation"]
+    # 2 configurations x 2 seeds x 2 cases in each form
+    assert bwd.group_by("activation").len().sort("activation").rows() == [("linear", 8),
+                                                                          ("tanh", 8)]
+    linear = bwd.filter(pl.col("activation") == "linear").drop("activation")
+    assert_frames_equal(linear, tables(tiny_ref, TINY_ROOT)["backward"], "linear runs")
+    assert {"map_tanh_fb0-tac0-multi", "map_tanh_fb1-tac0-multi", "feedback",
+            "feedback_tanh"} == set(t["anova"]["comparison"])
+    ceiling = pl.read_parquet(work / root / "tables" / "ceiling.parquet")
+    assert set(ceiling["seed"]) == {0} and ceiling.height == 4 * 2  # configurations x cases
+    assert (ceiling["epochs"] >= 1).all() and ceiling["rmse_rad"].is_finite().all()
+    runs = work / root / "runs" / "tiny" / "cyclical"
+    assert sorted(p.parent.name for p in runs.glob("*/seed*/ceiling.pt")) == sorted(
+        ["seed0"] * 4)
+    limits = pl.read_parquet(work / root / "tables" / "limits.parquet")
+    assert limits.height == 4 * 2 and set(limits["binds"]) <= {"form", "data"}
+    assert "Which limit binds" in (work / root / "limits.md").read_text()

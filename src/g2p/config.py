@@ -53,31 +53,47 @@ def check_batch_block(batch_size: int, batch_block: int) -> None:
 
 @dataclass(frozen=True)
 class Configuration:
-    """One level of each factor: position-error feedback, tactile input, ANN structure."""
+    """One level of each factor: position-error feedback, tactile input, ANN structure, and
+    the map's form (``activation``: ``linear``, the paper's affine map, or a nonlinear one)."""
 
     feedback: bool
     tactile: bool
     ann: str
+    activation: str = "linear"
 
     def __post_init__(self) -> None:
         check_ann(self.ann, self.tactile)
+        check_activation(self.activation)
+
+    @property
+    def linear(self) -> bool:
+        return self.activation == "linear"
 
     @property
     def name(self) -> str:
-        """Readable, path-safe name, for example ``fb1-tac1-multi``."""
-        return f"fb{int(self.feedback)}-tac{int(self.tactile)}-{self.ann}"
+        """Readable, path-safe name, for example ``fb1-tac1-multi``; a nonlinear map's ends in
+        its activation (``fb1-tac1-multi-tanh``), so a linear one keeps the paper's name."""
+        base = f"fb{int(self.feedback)}-tac{int(self.tactile)}-{self.ann}"
+        return base if self.linear else f"{base}-{self.activation}"
 
     @classmethod
     def parse(cls, name: str) -> Configuration:
         parts = name.split("-")
-        if len(parts) != 3 or parts[0] not in ("fb0", "fb1") or parts[1] not in ("tac0", "tac1"):
+        if (len(parts) not in (3, 4) or parts[0] not in ("fb0", "fb1")
+                or parts[1] not in ("tac0", "tac1")
+                or (len(parts) == 4 and parts[3] in ("", "linear"))):
             raise ConfigError(f"bad configuration name {name!r}; expected fb{{0,1}}-tac{{0,1}}-"
-                              f"{{{','.join(ANNS)}}}, for example fb1-tac1-multi")
-        fb, tac, ann = parts
-        return cls(feedback=fb == "fb1", tactile=tac == "tac1", ann=ann)
+                              f"{{{','.join(ANNS)}}}[-{{{','.join(ACTIVATIONS[1:])}}}], for "
+                              "example fb1-tac1-multi or fb1-tac1-multi-tanh")
+        fb, tac, ann, *act = parts
+        return cls(feedback=fb == "fb1", tactile=tac == "tac1", ann=ann,
+                   activation=act[0] if act else "linear")
 
     def as_dict(self) -> dict:
-        return {"feedback": self.feedback, "tactile": self.tactile, "ann": self.ann}
+        """The run's labels: a nonlinear map's carry its ``activation`` (a linear one's rows
+        are the paper's, without the column; ``tables.with_activation`` fills it)."""
+        labels = {"feedback": self.feedback, "tactile": self.tactile, "ann": self.ann}
+        return labels if self.linear else {**labels, "activation": self.activation}
 
 
 def load_schema() -> dict:
@@ -175,9 +191,14 @@ def validate(cfg: dict) -> dict:
                           f"is not a defined case; allowed: {sorted(cases)}")
     for i, c in enumerate(cfg["study"]["configurations"]):
         try:
-            Configuration(**c)
+            configuration(c, cfg["ann"]["activation"])
         except ConfigError as err:
             raise ConfigError(f"config key 'study.configurations.{i}': {err}") from None
+    names = [c.name for c in configurations(cfg)]
+    if len(set(names)) < len(names):
+        dup = sorted({n for n in names if names.count(n) > 1})
+        raise ConfigError(f"config key 'study.configurations': {dup} listed twice; allowed: "
+                          "each configuration once")
     videos = cfg["render"]["videos"]
     if videos["curriculum"] not in cfg["curricula"]:
         raise ConfigError(f"config key 'render.videos.curriculum' names curriculum "
@@ -242,7 +263,13 @@ def config_hash(section: object) -> str:
 
 
 def configurations(cfg: dict) -> list[Configuration]:
-    return [Configuration(**c) for c in cfg["study"]["configurations"]]
+    """The study's configurations; one without ``activation`` has ``ann.activation``'s."""
+    return [configuration(c, cfg["ann"]["activation"]) for c in cfg["study"]["configurations"]]
+
+
+def configuration(entry: dict, default_activation: str) -> Configuration:
+    """A ``study.configurations`` entry; its map's form defaults to ``ann.activation``."""
+    return Configuration(**{"activation": default_activation, **entry})
 
 
 def rng(seed: int, *stream: str | int) -> np.random.Generator:

@@ -29,6 +29,7 @@ from g2p.stats import (
     ordered_cases,
     star_labels,
 )
+from g2p.tables import configuration_name
 
 Y_LABEL = "joint-angle RMSE (deg)"
 FORMATS: tuple[str, ...] = ("png", "svg")
@@ -296,9 +297,7 @@ def injury_forward_figure(forward: pl.DataFrame, task: str, curricula: tuple[str
     if df.is_empty():
         raise ValueError(f"no forward rows of {list(curricula)} for task {task!r}")
     df = df.with_columns(
-        configuration=pl.format("fb{}-tac{}-{}", pl.col("feedback").cast(pl.Int8),
-                                pl.col("tactile").cast(pl.Int8), pl.col("ann")),
-        rmse_deg=pl.col("rmse_rad") * RAD_TO_DEG)
+        configuration=configuration_name(df), rmse_deg=pl.col("rmse_rad") * RAD_TO_DEG)
     # attempt index along the curriculum: stages in order, refinements within a stage
     steps = df.select("stage", "refinement").unique().sort("stage", "refinement").with_row_index(
         "attempt")
@@ -358,8 +357,7 @@ def injury_survival_figure(survival: pl.DataFrame, task: str, path_stem: str | P
     if df.is_empty():
         raise ValueError(f"no survival rows for task {task!r}")
     df = df.with_columns(
-        configuration=pl.format("fb{}-tac{}-{}", pl.col("feedback").cast(pl.Int8),
-                                pl.col("tactile").cast(pl.Int8), pl.col("ann")))
+        configuration=configuration_name(df))
     curricula = list(dict.fromkeys(df.sort("curriculum")["curriculum"]))
     panels = sorted(df["stage"].unique())
     confs = sorted(df["configuration"].unique())

@@ -107,8 +107,10 @@ def input_scale(trial: Trial, touch_scale: str = "per_sensor") -> np.ndarray:
 
 
 def net_spec(ann: Ann, conf: Configuration, layout: Layout) -> NetSpec:
+    """The net of a configuration: its structure, and its map's form with that form's sizes."""
+    ann = ann.of(conf.activation)
     return NetSpec(ann=conf.ann, tactile=conf.tactile, hidden_single=ann.hidden_single,
-                   hidden_multi=ann.hidden_multi, layout=layout, activation=ann.activation)
+                   hidden_multi=ann.hidden_multi, layout=layout, activation=conf.activation)
 
 
 def controls_map(model: InverseMap) -> Map:
@@ -118,8 +120,12 @@ def controls_map(model: InverseMap) -> Map:
 
 
 def train_params(ann: Ann, conf: Configuration) -> TrainParams:
+    """A configuration's training settings; ``batch_block`` is the linear net's only (a
+    nonlinear net reshuffles every row, ``training._train_gradient``)."""
+    ann = ann.of(conf.activation)
     return TrainParams(lr=ann.lr, val_fraction=ann.val_fraction, patience=ann.patience,
-                       batch_size=ann.batch_size, batch_block=ann.batch_block,
+                       batch_size=ann.batch_size,
+                       batch_block=ann.batch_block if conf.linear else 1,
                        row_stride=ann.single_row_stride if conf.ann == "single" else 1,
                        keep_start=ann.keep_start, reset_optimizer=ann.reset_optimizer)
 
@@ -141,7 +147,7 @@ def learn_case(settings: Settings, body: Body, model: InverseMap, data: Dataset,
     more = repeat_stream(repeat)
     target = task_trajectory(settings.task[task], case, seed, backward=False, dt=body.dt,
                              layout=body.layout, stream=more)
-    ann = settings.ann
+    ann = settings.ann.of(conf.activation)
     n_refine = settings.learn.refinements if refinements is None else refinements
     params = train_params(ann, conf)
     attempts: list[Attempt] = []
@@ -180,6 +186,7 @@ def learn_case(settings: Settings, body: Body, model: InverseMap, data: Dataset,
 @dataclass
 class CurriculumResult:
     """One run. ``reference_map``: the least-squares reference (``reference_map``) at the end;
+    ``data``: the rows of the final training, which the learnable ceiling trains on;
     ``backward`` / ``reference``: the backward tests of the final map and of the reference
     (empty when the run was asked not to test)."""
 
@@ -189,6 +196,7 @@ class CurriculumResult:
     reference_map: tuple[np.ndarray, np.ndarray]
     backward: list[Attempt]
     reference: list[Attempt]
+    data: Dataset | None = None  # every row the final map trained on (the references' rows)
 
 
 def reference_map(model: InverseMap, data: Dataset) -> tuple[np.ndarray, np.ndarray]:
@@ -276,4 +284,4 @@ def run_curriculum(settings: Settings, curriculum: str, task: str, conf: Configu
         timing.sim_s += time.perf_counter() - t0
         for a in back + ref_back:
             timing.add_steps(a.case, [a.trial])
-    return CurriculumResult(forward, model, timing, ref, back, ref_back)
+    return CurriculumResult(forward, model, timing, ref, back, ref_back, data)

@@ -7,7 +7,7 @@ exactly the same groups as the statistics. Every test is per metric, task, curri
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,6 +15,20 @@ import polars as pl
 
 #: Columns that identify one configuration (plus its task and curriculum).
 CONFIG_COLS: tuple[str, ...] = ("curriculum", "task", "feedback", "tactile", "ann")
+
+
+def config_cols(df: pl.DataFrame, cols: Sequence[str]) -> list[str]:
+    """``cols`` (columns that name a configuration), with ``activation`` after ``ann`` when the
+    table has the map's form as a column."""
+    if "activation" not in df.columns:
+        return list(cols)
+    out = []
+    for c in cols:
+        out.append(c)
+        if c == "ann":
+            out.append("activation")
+    return out
+
 
 #: Canonical easy-to-hard case order, used wherever no curriculum order applies (backward).
 CASE_ORDER: tuple[str, ...] = ("air", "floor", "light", "heavy")
@@ -147,6 +161,42 @@ def body_comparisons(n_limbs: int, touch: bool) -> tuple[tuple[Comparison, ...],
     return tuple(out), untested
 
 
+def map_comparisons(comparisons: tuple[Comparison, ...], forms: Sequence[str]
+                    ) -> tuple[Comparison, ...]:
+    """The comparisons of a study whose maps come in more than one form (``forms``:
+    ``linear`` and nonlinear activations): each comparison within each form (a nonlinear
+    form's named ``<name>_<form>``, the linear ones keep their names), then the map's form as
+    a factor: each nonlinear form against the linear map in every configuration the
+    comparisons draw on (``map_<form>_<configuration>``). One form: ``comparisons`` as given.
+    """
+    forms = list(dict.fromkeys(forms))
+    if len(forms) < 2:
+        return comparisons
+    out: list[Comparison] = []
+
+    def within(level: Level, form: str) -> Level:
+        return Level(level.label, {**level.filters, "activation": form})
+
+    for form in forms:
+        for comp in comparisons:
+            name = comp.name if form == "linear" else f"{comp.name}_{form}"
+            desc = comp.description + ("" if form == "linear" else f"; {form} map")
+            out.append(Comparison(name, within(comp.level_a, form), within(comp.level_b, form),
+                                  desc))
+    confs = list(dict.fromkeys(
+        tuple(sorted(level.filters.items())) for comp in comparisons
+        for level in (comp.level_a, comp.level_b)))
+    for form in (f for f in forms if f != "linear"):
+        for conf in confs:
+            f = dict(conf)
+            label = f"fb{int(f['feedback'])}-tac{int(f['tactile'])}-{f['ann']}"
+            out.append(Comparison(
+                f"map_{form}_{label}", Level(f"{form} map", {**f, "activation": form}),
+                Level("linear map", {**f, "activation": "linear"}),
+                f"(map) {form} vs linear map; {_level_words(Level('', f))}"))
+    return tuple(out)
+
+
 def comparison_by_name(name: str, comparisons: tuple[Comparison, ...] = COMPARISONS
                        ) -> Comparison:
     """Look a comparison up by name so callers can pass either the name or the object."""
@@ -207,7 +257,7 @@ def final_forward(forward: pl.DataFrame) -> pl.DataFrame:
     This is the error at the end of a case's forward learning ('forward_final'). A case a
     curriculum repeats (the injury control's floor) counts at its last stage.
     """
-    keys = [*CONFIG_COLS, "seed", "case"]
+    keys = [*config_cols(forward, CONFIG_COLS), "seed", "case"]
     last = forward.filter(pl.col("stage") == pl.col("stage").max().over(keys))
     return last.filter(pl.col("refinement") == pl.col("refinement").max().over(keys))
 

@@ -19,6 +19,7 @@ from g2p.stats import (
     Comparison,
     case_sort_key,
     comparison_by_name,
+    config_cols,
     level_frames,
     ordered_cases,
 )
@@ -164,7 +165,7 @@ def _data_line(forward: pl.DataFrame, backward: pl.DataFrame) -> str:
     both = pl.concat([forward.select("task", "curriculum"), backward.select("task", "curriculum")])
     tasks = ", ".join(sorted(set(both["task"]))) or "none"
     curricula = ", ".join(sorted(set(both["curriculum"]))) or "none"
-    keys = list(CONFIG_COLS)
+    keys = config_cols(backward, CONFIG_COLS)
     seeds = backward.group_by(keys).agg(pl.col("seed").n_unique())["seed"]
     if seeds.is_empty():
         seed_txt = "none"

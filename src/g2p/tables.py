@@ -40,11 +40,45 @@ STAGE_BACKWARD_SCHEMA: dict[str, pl.DataType] = {
 }
 
 
+def labelled(schema: dict[str, pl.DataType], labels: dict) -> dict[str, pl.DataType]:
+    """``schema`` with the map's form (``activation``) after ``ann`` when a run's ``labels``
+    carry one: a nonlinear map's run. A linear run's rows keep the paper's columns, so a study
+    of linear maps only has the tables it always had (``stack`` fills the column)."""
+    if "activation" not in labels:
+        return schema
+    out: dict[str, pl.DataType] = {}
+    for k, v in schema.items():
+        out[k] = v
+        if k == "ann":
+            out["activation"] = pl.String()
+    return out
+
+
+def stack(frames: Sequence[pl.DataFrame]) -> pl.DataFrame:
+    """Per-run tables stacked into one; when some runs are of nonlinear maps, the linear ones
+    get ``activation`` = ``linear`` (the map's form is then a column of the study)."""
+    if not any("activation" in f.columns for f in frames):
+        return pl.concat(frames) if frames else pl.DataFrame()
+    cols = next(f.columns for f in frames if "activation" in f.columns)
+    return pl.concat([f if "activation" in f.columns else f.with_columns(
+        activation=pl.lit("linear", pl.String())).select(cols) for f in frames])
+
+
+def configuration_name(df: pl.DataFrame) -> pl.Expr:
+    """Each row's configuration name (``Configuration.name``) from its label columns."""
+    name = pl.format("fb{}-tac{}-{}", pl.col("feedback").cast(pl.Int8),
+                     pl.col("tactile").cast(pl.Int8), pl.col("ann"))
+    if "activation" not in df.columns:
+        return name
+    return (pl.when(pl.col("activation") == "linear").then(name)
+            .otherwise(pl.format("{}-{}", name, pl.col("activation"))))
+
+
 def forward_frame(attempts: Sequence[Attempt], labels: dict) -> pl.DataFrame:
     """The forward-learning rows of one run (``labels``: the run's RUN_SCHEMA values)."""
     rows = [{**labels, "stage": a.stage, "case": a.case, "refinement": a.refinement,
              "rmse_rad": a.rmse_rad, "rmse_rel": a.rmse_rel} for a in attempts]
-    return pl.DataFrame(rows, schema=FORWARD_SCHEMA)
+    return pl.DataFrame(rows, schema=labelled(FORWARD_SCHEMA, labels))
 
 
 def backward_frame(attempts: Sequence[Attempt], reference: Sequence[Attempt],
@@ -55,7 +89,21 @@ def backward_frame(attempts: Sequence[Attempt], reference: Sequence[Attempt],
     rows = [{**labels, "case": a.case, "rmse_rad": a.rmse_rad, "rmse_rel": a.rmse_rel,
              "lsq_rmse_rad": r.rmse_rad, "lsq_rmse_rel": r.rmse_rel}
             for a, r in zip(attempts, reference, strict=True)]
-    return pl.DataFrame(rows, schema=BACKWARD_SCHEMA)
+    return pl.DataFrame(rows, schema=labelled(BACKWARD_SCHEMA, labels))
+
+
+#: The learnable-ceiling reference's backward test (``g2p.ceiling``): one row per case.
+CEILING_SCHEMA: dict[str, pl.DataType] = {
+    **RUN_SCHEMA, "case": pl.String(), "rmse_rad": pl.Float64(), "rmse_rel": pl.Float64(),
+    "epochs": pl.Int64(),
+}
+
+
+def ceiling_frame(attempts: Sequence[Attempt], labels: dict, epochs: int) -> pl.DataFrame:
+    """The ceiling net's backward errors per case; ``epochs``: the epochs it trained."""
+    rows = [{**labels, "case": a.case, "rmse_rad": a.rmse_rad, "rmse_rel": a.rmse_rel,
+             "epochs": epochs} for a in attempts]
+    return pl.DataFrame(rows, schema=labelled(CEILING_SCHEMA, labels))
 
 
 def kept_records(attempts: Sequence[Attempt], every: bool) -> list[Attempt]:
@@ -74,7 +122,7 @@ def stage_backward_frame(backward: pl.DataFrame, stage: int, case: str) -> pl.Da
     """Backward rows of a stage's checkpoint, labelled with that stage (and its case)."""
     return backward.with_columns(stage=pl.lit(stage, pl.Int64()),
                                  stage_case=pl.lit(case, pl.String())).select(
-        list(STAGE_BACKWARD_SCHEMA))
+        list(labelled(STAGE_BACKWARD_SCHEMA, dict.fromkeys(backward.columns))))
 
 
 def attempts_frame(attempts: Sequence[Attempt]) -> pl.DataFrame:

@@ -12,7 +12,11 @@ for CHUNK in SEED_CHUNKS:
         input:
             affine=chunk_paths(f"{RUN}/affine.npz", CHUNK),
             # a nonlinear net has no affine map: the test runs the net of its checkpoint
-            **({"model": chunk_paths(f"{RUN}/model.pt", CHUNK)} if NONLINEAR else {}),
+            model=lambda w, chunk=CHUNK: (
+                [p.format(**dict(w.items())) for p in chunk_paths(f"{RUN}/model.pt", chunk)]
+                if is_nonlinear(w.configuration)
+                else []
+            ),
         output:
             errors=chunk_paths(f"{RUN}/backward.parquet", CHUNK),
             trials=chunk_paths(f"{RUN}/backward_trials.parquet", CHUNK),

@@ -11,9 +11,10 @@ import g2p.body as g2p_body
 import g2p.config as g2pcfg
 import g2p.mjcf as g2p_mjcf
 import g2p.settings as g2p_settings
+import g2p.stats as g2p_stats
 from g2p.pipeline import reporting, runlock, scheduling
 from g2p.pipeline.codehash import script_hash
-from g2p.config import ANNS
+from g2p.config import ACTIVATIONS, ANNS, Configuration
 from g2p.pipeline.jobs import chunk_rule, seed_chunks
 from g2p.settings import TASKS, repeats, stage_key
 from g2p.settings import validate as validate_config
@@ -47,9 +48,9 @@ SEED_CHUNKS = seed_chunks(SEEDS, SEEDS_PER_JOB)
 CURRICULA = config["study"]["curricula"]
 TASKS = config["study"]["tasks"]
 CONFIGURATIONS = [c.name for c in g2pcfg.configurations(config)]
-# A nonlinear inverse map (ann.activation) has no affine export: a backward test runs the net
-# of the run's checkpoint (model.pt).
-NONLINEAR = config["ann"]["activation"] != "linear"
+# The map forms of the study's configurations (linear: the paper's affine map; a nonlinear
+# map has no affine export, so its backward test runs the net of its checkpoint, model.pt).
+MAP_FORMS = list(dict.fromkeys(c.activation for c in g2pcfg.configurations(config)))
 CASES = sorted({c for cur in CURRICULA for c in config["curricula"][cur]})
 # The cases the study runs, in the config's order (and the scaling case): what a job sees of
 # `cases:`, so that a case outside the study (the default config's injured bodies, run by
@@ -60,7 +61,23 @@ STUDY_CASES = [c for c in config["cases"] if c in {*CASES, config["learn"]["scal
 # the paper's comparisons it can have, the others reported as untested on it.
 _SETTINGS = g2p_settings.from_config(config)
 _LAYOUT = g2p_body.body_layout(_SETTINGS.body)
-BODY_FACTS = {"limbs": _LAYOUT.n_limbs, "touch": _LAYOUT.has_touch}
+# With more than one map form, the statistics compare the forms too (g2p.stats.map_comparisons).
+BODY_FACTS = {
+    "limbs": _LAYOUT.n_limbs,
+    "touch": _LAYOUT.has_touch,
+    **({"maps": MAP_FORMS} if len(MAP_FORMS) > 1 else {}),
+}
+# The best configuration (the paper's comparison d) in each map form of the study: the
+# configurations the limits page reports first.
+_BEST = next(c for c in g2p_stats.body_comparisons(_LAYOUT.n_limbs, _LAYOUT.has_touch)[0]
+             if c.name == "best_vs_worst").level_a.filters
+BEST_CONFIGURATIONS = [
+    n
+    for n in (Configuration(**_BEST, activation=f).name for f in MAP_FORMS)
+    if n in CONFIGURATIONS
+]
+# The seeds whose runs get the learnable-ceiling reference (g2p.ceiling; `ceiling.seeds`).
+CEILING_SEEDS = [s for s in SEEDS if s in config.get("ceiling", {}).get("seeds", [])]
 # An MJCF body's compiled model, hashed (g2p.mjcf.model_digest), and the code that reads it
 # (g2p.mjcf, which the quadruped's jobs never run): part of every job's config subset that
 # holds `body`, so a changed model file or loader reruns what simulates the body. None for the
@@ -78,7 +95,7 @@ RUN = os.path.join(ROOT, "runs", "{curriculum}", "{task}", "{configuration}", "s
 wildcard_constraints:
     curriculum="[A-Za-z0-9_]+",
     task="|".join(TASKS),
-    configuration="fb[01]-tac[01]-(" + "|".join(ANNS) + ")",
+    configuration="fb[01]-tac[01]-(" + "|".join(ANNS) + ")(-(" + "|".join(ACTIVATIONS[1:]) + "))?",
     seed=r"\d+",
     case="|".join(config["cases"]),
 
@@ -160,6 +177,19 @@ def refinement_budget(curriculum):
     if set(budget) <= {config["learn"]["refinements"]}:
         return {}
     return {"stage_refinements": list(budget)}
+
+
+def ann_section(configuration):
+    """A learning job's `ann`: a linear map's without `ann.nonlinear` (numbers it never
+    reads), so changing a nonlinear net's settings reruns the nonlinear runs only."""
+    ann = dict(config["ann"])
+    if Configuration.parse(configuration).linear:
+        ann.pop("nonlinear", None)
+    return ann
+
+
+def is_nonlinear(configuration):
+    return not Configuration.parse(configuration).linear
 
 
 def code(script):

@@ -20,21 +20,28 @@ for CHUNK in SEED_CHUNKS:
             model=chunk_paths(f"{RUN}/model.pt", CHUNK),
             affine=chunk_paths(f"{RUN}/affine.npz", CHUNK),
             stages=[directory(p) for p in chunk_paths(f"{RUN}/stages", CHUNK)],
+            # the learnable-ceiling reference of the chunk's ceiling seeds (g2p.ceiling)
+            ceiling=chunk_paths(f"{RUN}/ceiling.pt", [s for s in CHUNK if s in CEILING_SEEDS]),
         params:
             seeds=CHUNK,
             code=code("learn.py"),
-            cfg=lambda w: {
+            cfg=lambda w, chunk=CHUNK: {
                 **sections(
                     "body",
                     "cases",
                     "task",
                     "babble",
-                    "ann",
                     "feedback",
                     "learn",
                     curriculum=w.curriculum,
                 ),
+                "ann": ann_section(w.configuration),
                 **refinement_budget(w.curriculum),
+                **(
+                    {"ceiling": config["ceiling"]}
+                    if set(chunk) & set(CEILING_SEEDS)
+                    else {}
+                ),
             },
         log:
             chunk_paths(logs("learn/{curriculum}/{task}/{configuration}/seed{seed}.log"), CHUNK),

@@ -7,8 +7,6 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
-import polars as pl
-
 from g2p import io, settings
 from g2p.config import config_hash
 from g2p.pipeline.jobs import loading, log
@@ -17,18 +15,25 @@ from g2p.pipeline.jobs import loading, log
 
 def concat_job(inputs: list[str | Path], out: str | Path, code: str | None = None) -> None:
     """Stack per-run tables into one (the user-facing table)."""
+    from g2p.tables import stack
+
     frames = [io.read_parquet(p) for p in inputs]
-    df = pl.concat(frames) if frames else pl.DataFrame()
+    df = stack(frames)
     io.write_parquet(df, out, io.provenance(config_hash([str(p) for p in inputs]), None, code,
                                             n_runs=len(frames)))
 
 
 def _comparisons(body: Mapping | None) -> tuple:
-    """(comparisons, untested) of a body given as ``{"limbs": n, "touch": bool}`` (the rule's
-    ``body`` param: ``stats.body_comparisons``); None: the quadruped's."""
-    from g2p.stats import COMPARISONS, body_comparisons
+    """(comparisons, untested) of a study given as ``{"limbs": n, "touch": bool}`` (the
+    rule's ``body`` param: ``stats.body_comparisons``), and with ``"maps"`` the map forms of
+    its configurations when they are more than the linear one (``stats.map_comparisons``);
+    None: the quadruped's."""
+    from g2p.stats import COMPARISONS, body_comparisons, map_comparisons
 
-    return (COMPARISONS, {}) if body is None else body_comparisons(body["limbs"], body["touch"])
+    if body is None:
+        return COMPARISONS, {}
+    comparisons, untested = body_comparisons(body["limbs"], body["touch"])
+    return map_comparisons(comparisons, body.get("maps", ["linear"])), untested
 
 
 def anova_job(forward: str | Path, backward: str | Path, out: str | Path,
@@ -67,6 +72,21 @@ def summary_job(forward: str | Path, backward: str | Path, anova: str | Path, ou
     text = summary_markdown(io.read_parquet(forward), io.read_parquet(backward),
                             io.read_parquet(anova), meta, authors, comparisons, untested)
     io.write_text(out, text)
+
+
+def limits_job(backward: str | Path, ceiling: str | Path, out_table: str | Path,
+               out_md: str | Path, best: list[str], meta: dict,
+               code: str | None = None) -> None:
+    """Which limit binds each cell (``g2p.ceiling.limits_table``) and its page."""
+    from g2p.ceiling import limits_markdown, limits_table
+
+    bwd, ceil = io.read_parquet(backward), io.read_parquet(ceiling)
+    table = limits_table(bwd, ceil)
+    io.write_parquet(table, out_table, io.provenance(io.read_meta(backward)["config_hash"], None,
+                                                     code))
+    seeds = sorted(set(ceil["seed"]))
+    io.write_text(out_md, limits_markdown(bwd, table, best, {**meta, "ceiling_seeds": seeds}))
+    log.info("limits: %s", dict(table.group_by("binds").len().iter_rows()))
 
 
 # --- the injury study ----------------------------------------------------------------------------

@@ -160,13 +160,15 @@ def scaling_babble_job(cfg: Mapping, curriculum: str, seed: int, out: str | Path
 def learn_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed: int,
               scaling: str | Path, babblings: list[str | Path], out_forward: str | Path,
               out_model: str | Path, out_affine: str | Path, out_stages: str | Path,
-              code: str | None = None) -> None:
+              code: str | None = None, out_ceiling: str | Path | None = None) -> None:
     """One run: ``learn.run_curriculum`` on the babblings read from the inputs (one per
     stage, in order); each stage's checkpoint, exported map (with the least-squares reference
     on the data so far: the stage's own backward test needs no torch), trials and forward
     errors written as the stage ends. Each stage's refinements: ``cfg["stage_refinements"]``
     where the workflow gave it (the injury study's budget, ``settings.stage_refinements``),
-    else ``learn.refinements`` in every stage."""
+    else ``learn.refinements`` in every stage. ``out_ceiling``: where the run's
+    learnable-ceiling net goes (``g2p.ceiling``; ``cfg["ceiling"]`` where the workflow gave
+    it: the runs of ``ceiling.seeds``)."""
     with loading():
         import torch
 
@@ -202,7 +204,7 @@ def learn_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed
         return to_affine(model) if model.spec.linear else (None, None)
 
     # A nonlinear net's exported file holds the reference alone and names its activation.
-    form = {} if s.ann.activation == "linear" else {"activation": s.ann.activation}
+    form = {} if conf.linear else {"activation": conf.activation}
 
     def write_stage(stage: int, case: str, attempts: list, model: InverseMap,
                     reference: tuple) -> None:
@@ -229,6 +231,16 @@ def learn_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed
     log.info("run done in %.2f s (sim %.2f s, train %.2f s)", time.perf_counter() - t0,
              r.timing.sim_s, r.timing.train_s)
     log_steps(r.timing.steps)
+    if out_ceiling is not None:
+        from g2p.ceiling import learnable_ceiling
+
+        t0 = time.perf_counter()
+        net, fit = learnable_ceiling(r.data.rows, r.model.spec, r.model.scale, s.ceiling,
+                                     s.ann, seed, curriculum, task, conf)
+        save_checkpoint(net, out_ceiling, {**labels, "reference": "ceiling",
+                                           "epochs": fit.epochs_run})
+        log.info("learnable ceiling: %d epochs (best %d, validation loss %.4g) in %.2f s",
+                 fit.epochs_run, fit.best_epoch, fit.best_val_loss, time.perf_counter() - t0)
 
 
 def stage_dir(stage: int, case: str) -> str:
@@ -292,6 +304,35 @@ def backward_job(cfg: Mapping, curriculum: str, task: str, configuration: str, s
     for a in attempts + reference:
         steps[a.case] = steps.get(a.case, 0) + (len(a.trial) if a.trial else 0)
     log_steps(steps)
+
+
+def ceiling_backward_job(cfg: Mapping, curriculum: str, task: str, configuration: str,
+                         seed: int, model: str | Path, out_errors: str | Path,
+                         code: str | None = None) -> None:
+    """The learnable-ceiling net of a run (``g2p.ceiling``) on the run's backward test: the
+    same cases and targets as its map's; a diverged trial counts as NaN, as the least-squares
+    reference's."""
+    with loading():
+        import torch
+
+        from g2p.body import load_case
+        from g2p.checkpoint import load_checkpoint
+        from g2p.nonlinear import NetWeights
+        from g2p.perform import backward
+        from g2p.tables import ceiling_frame
+
+    torch.set_num_threads(1)
+    s = settings.from_config(cfg)
+    conf = Configuration.parse(configuration)
+    labels = _labels(curriculum, task, conf, seed)
+    net, meta_in = load_checkpoint(model, {**labels, "reference": "ceiling"})
+    bodies = [load_case(s, c.name) for c in s.backward_cases(curriculum)]
+    attempts = backward(s, bodies, NetWeights.of(net), conf, task, seed, diverged_as_nan=True)
+    meta = job_meta(cfg, seed, code, curriculum=curriculum, task=task,
+                    configuration=configuration, reference="ceiling")
+    io.write_parquet(ceiling_frame(attempts, labels, int(meta_in["epochs"])), out_errors, meta)
+    log.info("learnable ceiling, backward: %s", {a.case: round(a.rmse_rad, 4) for a in attempts})
+    log_steps({a.case: len(a.trial) if a.trial else 0 for a in attempts})
 
 
 def stage_backward_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed: int,

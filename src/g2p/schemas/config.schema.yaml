@@ -12,7 +12,9 @@ $defs:
   # H.264 (yuv420p) needs even frame sizes
   even_px: {type: integer, minimum: 16, maximum: 4096, multipleOf: 2}
   rgb: {type: array, items: {type: number, minimum: 0, maximum: 1}, minItems: 3, maxItems: 3}
-  configuration_name: {type: string, pattern: "^fb[01]-tac[01]-(single|multi|hybrid)$"}
+  configuration_name:
+    type: string
+    pattern: "^fb[01]-tac[01]-(single|multi|hybrid)(-(tanh|logistic))?$"
   # Case names are defined by the config's own `cases:` (g2p.config checks every reference).
   case_name: {type: string, pattern: "^[A-Za-z0-9_]+$"}
   visual_part:
@@ -335,10 +337,23 @@ properties:
                reset_optimizer]
     properties:
       activation:
-        description: the hidden layer's activations; linear (the paper's) makes the whole net
-          affine, trained from each minibatch's moments and run as its affine export; tanh and
-          logistic train on ordinary minibatch gradients and run as the net itself
+        description: the hidden layer's activations of a configuration that names none;
+          linear (the paper's) makes the whole net affine, trained from each minibatch's
+          moments and run as its affine export; tanh and logistic train on ordinary minibatch
+          gradients and run as the net itself
         enum: [linear, tanh, logistic]
+      nonlinear:
+        description: what a tanh or logistic net trains with in place of hidden_single,
+          hidden_multi, batch_size, epochs_babble and epochs_refine (absent, those)
+        type: object
+        additionalProperties: false
+        required: [hidden_single, hidden_multi, batch_size, epochs_babble, epochs_refine]
+        properties:
+          hidden_single: {$ref: "#/$defs/posint"}
+          hidden_multi: {$ref: "#/$defs/posint"}
+          batch_size: {$ref: "#/$defs/posint"}
+          epochs_babble: {$ref: "#/$defs/posint"}
+          epochs_refine: {$ref: "#/$defs/posint"}
       hidden_single: {$ref: "#/$defs/posint"}
       hidden_multi: {$ref: "#/$defs/posint"}
       lr: {$ref: "#/$defs/pos"}
@@ -432,6 +447,25 @@ properties:
             feedback: {type: boolean}
             tactile: {type: boolean}
             ann: {enum: [single, multi, hybrid]}
+            activation:
+              description: the map's form (absent, ann.activation's)
+              enum: [linear, tanh, logistic]
+  ceiling:
+    description: the learnable-ceiling reference (docs/methods.md) of the runs of these seeds
+    type: object
+    additionalProperties: false
+    required: [seeds, activation, hidden_units, max_epochs, batch_size]
+    properties:
+      seeds:
+        type: array
+        uniqueItems: true
+        items: {$ref: "#/$defs/nonnegint"}
+      activation: {enum: [tanh, logistic]}
+      hidden_units:
+        description: in all, split evenly over a per-leg net's legs
+        $ref: "#/$defs/posint"
+      max_epochs: {$ref: "#/$defs/posint"}
+      batch_size: {$ref: "#/$defs/posint"}
   audit:
     type: object
     additionalProperties: false

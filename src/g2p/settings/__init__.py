@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any, Union, get_args, get_origin, get_type_hints
 
 from g2p import config
-from g2p.config import ConfigError, Configuration
+from g2p.config import ConfigError, configuration
 from g2p.settings.body import (
     BodySettings,
     Case,
@@ -52,6 +52,7 @@ from g2p.settings.study import (
     Ann,
     Audit,
     Babble,
+    Ceiling,
     Cyclical,
     Feedback,
     InjuryPlan,
@@ -75,6 +76,7 @@ __all__ = [
     "BodySettings",
     "Camera",
     "Case",
+    "Ceiling",
     "Contact",
     "Cyclical",
     "Feedback",
@@ -156,6 +158,7 @@ class Settings:
     audit: Audit
     paper: Paper
     injury: InjuryStudy  # optional in the config: absent, it is a missing section
+    ceiling: Ceiling  # optional too
     render: Render
 
     def case(self, name: str) -> Case:
@@ -272,7 +275,9 @@ def _section(name: str, cfg: Mapping[str, Any]) -> Any:
                                        for c, spec in value.items()})
     if name == "study":
         return Study(curricula=tuple(value["curricula"]), tasks=tuple(value["tasks"]),
-                     configurations=tuple(Configuration(**c) for c in value["configurations"]))
+                     configurations=tuple(
+                         configuration(c, cfg["ann"]["activation"] if "ann" in cfg else "linear")
+                         for c in value["configurations"]))
     hints = get_type_hints(Settings)
     return _build(hints[name], value, name)
 

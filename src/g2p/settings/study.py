@@ -3,8 +3,9 @@ the audit, the injury study and its plan, and the paper's numbers."""
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from g2p.config import ConfigError, Configuration, check_activation
 from g2p.settings.body import Case
@@ -71,6 +72,20 @@ class Babble:
 
 
 @dataclass(frozen=True)
+class NonlinearAnn:
+    """What a tanh or logistic net trains with in place of the linear net's numbers: its hidden
+    sizes, minibatch size and epochs (chosen on design seeds, docs/design.md pass 4). A linear
+    net's numbers are the paper's, which a nonlinear net need not share: its training takes
+    gradient steps on rows, not on moments."""
+
+    hidden_single: int
+    hidden_multi: int
+    batch_size: int
+    epochs_babble: int
+    epochs_refine: int
+
+
+@dataclass(frozen=True)
 class Ann:
     hidden_single: int
     hidden_multi: int
@@ -84,10 +99,32 @@ class Ann:
     single_row_stride: int = 1  # the single net trains on every n-th row of its split
     keep_start: bool = True  # the starting weights are a candidate for the kept ones
     reset_optimizer: bool = False  # every training call starts Adam afresh
-    activation: str = "linear"  # the hidden units: linear (an affine map), tanh, logistic
+    activation: str = "linear"  # the map's form of a configuration that names none
+    nonlinear: NonlinearAnn | None = None  # a nonlinear net's numbers (None: the ones above)
 
     def __post_init__(self) -> None:
         check_activation(self.activation)
+
+    def of(self, activation: str) -> Ann:
+        """The settings a net of ``activation`` trains with: a nonlinear one takes its hidden
+        sizes, minibatch size and epochs from ``nonlinear`` (when set)."""
+        check_activation(activation)
+        if activation == "linear" or self.nonlinear is None:
+            return replace(self, activation=activation)
+        return replace(self, activation=activation, **dataclasses.asdict(self.nonlinear))
+
+
+@dataclass(frozen=True)
+class Ceiling:
+    """The learnable-ceiling reference (``g2p.ceiling``): of the runs of ``seeds``, a
+    nonlinear net of ``hidden_units`` trained on the run's final rows until its validation
+    loss stops falling, at most ``max_epochs``."""
+
+    seeds: tuple[int, ...]
+    activation: str
+    hidden_units: int
+    max_epochs: int
+    batch_size: int
 
 
 @dataclass(frozen=True)

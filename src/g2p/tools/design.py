@@ -12,6 +12,10 @@ the reported runs (``docs/design.md`` holds the protocol and every candidate's f
 - ``g2p design grid results/design/*``: the criterion's table from the design-grid
   runs of the pipeline (``docs/design/grid.yaml`` plus one candidate file each), read from
   each results root's backward table and audit.
+- ``g2p design maps docs/design/maps/*.yaml``: the nonlinear map's settings (pass 4): per
+  candidate (``ann`` settings merged over the base files), the best configuration's E2H
+  curriculum on every design seed and task, G2P's backward errors beside the least-squares
+  reference's and the time the run spent training.
 """
 
 from __future__ import annotations
@@ -56,6 +60,23 @@ def screen_candidate(paths: tuple[str, ...], seed: int) -> dict:
     out["lsq_deg"] = {a.case: round(a.rmse_rad * DEG, 2) for a in r.reference}
     out["eligible"] = audit_passes(out["audit"])
     return out
+
+
+def map_run(paths: tuple[str, ...], task: str, seed: int) -> dict:
+    """One design run of a map candidate: the best configuration, E2H, ``task``, ``seed``."""
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    import torch
+
+    from g2p.learn import run_curriculum
+
+    torch.set_num_threads(1)
+    s = settings.load(*paths)
+    conf = Configuration(feedback=True, tactile=True, ann="multi", activation=s.ann.activation)
+    r = run_curriculum(s, "E2H", task, conf, seed)
+    return {"candidate": Path(paths[-1]).stem, "task": task, "seed": seed,
+            "g2p_deg": {a.case: round(a.rmse_rad * DEG, 3) for a in r.backward},
+            "lsq_deg": {a.case: round(a.rmse_rad * DEG, 3) for a in r.reference},
+            "train_s": round(r.timing.train_s, 1), "sim_s": round(r.timing.sim_s, 1)}
 
 
 def audit_passes(rows: dict[str, dict]) -> bool:
@@ -107,6 +128,12 @@ def main(argv: list[str] | None = None) -> None:
     s.add_argument("--base", nargs="+", default=["config/config.yaml"],
                    help="config files each candidate is merged over, in order "
                         "(the wide preset's pass: config/config.yaml config/wide.yaml)")
+    m = sub.add_parser("maps", help="the best configuration's E2H runs per map candidate")
+    m.add_argument("candidates", nargs="+", help="config files (ann settings) merged over --base")
+    m.add_argument("--seeds", type=int, nargs="+", default=[100, 101, 102])
+    m.add_argument("--tasks", nargs="+", default=["cyclical", "p2p"])
+    m.add_argument("--jobs", type=int, default=2)
+    m.add_argument("--base", nargs="+", default=["config/config.yaml"])
     g = sub.add_parser("grid", help="criterion table from design-grid results roots")
     g.add_argument("roots", nargs="+")
     args = ap.parse_args(argv)
@@ -114,6 +141,12 @@ def main(argv: list[str] | None = None) -> None:
         jobs = [((*args.base, c), args.seed) for c in args.candidates]
         with multiprocessing.get_context("spawn").Pool(args.jobs) as pool:
             for res in pool.starmap(screen_candidate, jobs):
+                print(json.dumps(res), flush=True)
+    elif args.cmd == "maps":
+        jobs = [((*args.base, c), t, seed) for c in args.candidates for t in args.tasks
+                for seed in args.seeds]
+        with multiprocessing.get_context("spawn").Pool(args.jobs) as pool:
+            for res in pool.starmap(map_run, jobs):
                 print(json.dumps(res), flush=True)
     else:
         rows = sorted((grid_row(Path(r)) for r in args.roots),
