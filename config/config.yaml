@@ -136,6 +136,12 @@ ann:
   single_row_stride: 1              # the single net's rows: every n-th of its split
   keep_start: true                  # a training call never leaves the map worse on its split
   reset_optimizer: false            # Adam's moments carry over from call to call
+  nonlinear:                        # a tanh or logistic net (a configuration's `activation`)
+    hidden_single: 32               # trains with these in place of the numbers above; chosen
+    hidden_multi: 8                 # on design seeds 100-102 (docs/design.md, pass 4)
+    batch_size: 4096
+    epochs_babble: 25
+    epochs_refine: 5
 
 feedback:
   kp: 4.0
@@ -195,7 +201,7 @@ ceiling:
   activation: tanh
   hidden_units: 128
   max_epochs: 500
-  batch_size: 4096
+  batch_size: 1024
 
 # The body audit (docs/body.md)
 audit:

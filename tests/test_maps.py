@@ -12,9 +12,10 @@ import polars as pl
 import pytest
 
 from g2p import settings as settings_mod
-from g2p.ceiling import binds, ceiling_spec, learnable_ceiling, limits_table
+from g2p.ceiling import ceiling_spec, learnable_ceiling
 from g2p.config import ConfigError, Configuration, configurations, validate
 from g2p.learn import net_spec, train_params
+from g2p.limits import binds, limits_table
 from g2p.names import QUADRUPED
 from g2p.net import NetSpec, input_scale
 from g2p.reference import least_squares_affine

@@ -78,7 +78,7 @@ def limits_job(backward: str | Path, ceiling: str | Path, out_table: str | Path,
                out_md: str | Path, best: list[str], meta: dict,
                code: str | None = None) -> None:
     """Which limit binds each cell (``g2p.ceiling.limits_table``) and its page."""
-    from g2p.ceiling import limits_markdown, limits_table
+    from g2p.limits import limits_markdown, limits_table
 
     bwd, ceil = io.read_parquet(backward), io.read_parquet(ceiling)
     table = limits_table(bwd, ceil)
