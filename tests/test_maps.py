@@ -76,7 +76,7 @@ def test_a_nonlinear_net_trains_with_ann_nonlinear_and_a_linear_one_never_does(c
                              "epochs_babble": 7, "epochs_refine": 3}
     ann = settings_mod.from_config(c).ann
     lin, tanh = Configuration(True, True, "multi"), Configuration(True, True, "multi", "tanh")
-    assert replace(ann.of("linear"), nonlinear=None) == settings_mod.from_config(cfg).ann
+    assert ann.of("linear") == replace(settings_mod.from_config(cfg).ann, nonlinear=ann.nonlinear)
     assert (net_spec(ann, lin, QUADRUPED).hidden_multi, net_spec(ann, tanh, QUADRUPED)
             .hidden_multi) == (cfg["ann"]["hidden_multi"], 10)
     assert net_spec(ann, tanh, QUADRUPED).activation == "tanh"
