@@ -212,3 +212,18 @@ def test_limits_table_means_the_three_maps_on_the_ceilings_seeds():
     assert air["ceiling_deg"] == pytest.approx(0.015 * deg)
     assert air["binds"] == "form"
     assert lim["case"].to_list() == ["air", "floor"]
+
+
+def test_replication_keeps_the_forms_apart_and_sets_the_authors_beside_the_linear_map():
+    from g2p.replication import replication_table
+
+    best, best_tanh = Configuration(True, True, "multi"), Configuration(True, True, "multi",
+                                                                        "tanh")
+    bwd = stack([_run(c, s, {"air": 0.05 if c.linear else 0.01}) for c in (best, best_tanh)
+                 for s in range(3)])
+    authors = {"best": {"cyclical": {"air": 3.0}}}
+    tab = replication_table(bwd, authors, 0.15, 200, 0).sort("configuration")
+    assert tab["configuration"].to_list() == ["fb1-tac1-multi", "fb1-tac1-multi-tanh"]
+    assert tab["n"].to_list() == [3, 3]
+    assert tab["authors_deg"].to_list() == [3.0, None]
+    assert tab["median_deg"][1] == pytest.approx(0.01 * 180 / math.pi)

@@ -18,6 +18,7 @@ import numpy as np
 import polars as pl
 
 from g2p.config import Configuration, rng
+from g2p.stats import config_cols
 
 RAD_TO_DEG = 180.0 / math.pi
 CELL = ("curriculum", "task", "feedback", "tactile", "ann", "case")
@@ -63,9 +64,11 @@ def replication_table(backward: pl.DataFrame, authors: Mapping[str, Mapping] | N
         pl.when(pl.col("rmse_rad").is_nan()).then(math.inf).otherwise(pl.col("rmse_rad"))
         .mul(RAD_TO_DEG).alias("deg"))
     rows = []
-    for key, grp in deg.group_by(CELL, maintain_order=True):
-        cell = dict(zip(CELL, key, strict=True))
-        conf = Configuration(bool(cell["feedback"]), bool(cell["tactile"]), str(cell["ann"]))
+    cells = config_cols(backward, CELL)  # a study of both map forms: each form its own cell
+    for key, grp in deg.group_by(cells, maintain_order=True):
+        cell = dict(zip(cells, key, strict=True))
+        conf = Configuration(bool(cell["feedback"]), bool(cell["tactile"]), str(cell["ann"]),
+                             str(cell.get("activation", "linear")))
         x = grp.sort("seed")["deg"].to_numpy()
         gen = rng(seed, "bootstrap", cell["curriculum"], cell["task"], conf.name, cell["case"])
         med, lo, hi = bootstrap_median(x, resamples, gen)
