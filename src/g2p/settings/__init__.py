@@ -90,7 +90,6 @@ __all__ = [
     "Leg",
     "LimbPose",
     "Load",
-    "MISSING",
     "MjcfBody",
     "MjcfLimb",
     "MjcfLoad",

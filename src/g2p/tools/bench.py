@@ -62,12 +62,18 @@ def study_steps(s: Settings) -> dict[str, int]:
         steps[case] += seeds * babble  # shared by every run of the seed
     steps[s.learn.scaling_case] += len(s.study.curricula) * seeds * babble
     runs = len(s.study.configurations) * seeds  # per curriculum and task
+    # the runs whose learnable ceiling is tested backward too (g2p.ceiling)
+    ceiling = (len(s.study.configurations) * len(set(s.ceiling.seeds) & set(s.seeds))
+               if isinstance(s.ceiling, settings.Ceiling) else 0)
     for cur in s.study.curricula:
+        budget = settings.stage_refinements(s, cur)
         for task in s.study.tasks:
             trial = n_steps(s.task[task].duration_s, dt)
             for stage, case in enumerate(s.curriculum(cur)):
-                attempts = (stage > 0) + s.learn.refinements + 1  # refinement 0 from stage 1
-                steps[case.name] += runs * trial * (attempts + 2)  # + G2P's and lsq backward
+                attempts = (stage > 0) + budget[stage] + 1  # refinement 0 from stage 1
+                steps[case.name] += runs * trial * attempts
+            for case in s.backward_cases(cur):  # G2P's and the least-squares map's, the ceiling's
+                steps[case.name] += (2 * runs + ceiling) * trial
     for case in audited_cases(s):
         steps[case] += audit_steps(s.audit, s.babble, dt)
     return dict(sorted(steps.items()))
