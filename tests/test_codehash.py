@@ -15,7 +15,9 @@ from g2p.pipeline import codehash
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPTS = sorted((ROOT / "workflow" / "scripts").glob("*.py"))
 PHYSICS = {"babble", "babble_repeat", "scaling_babble", "learn", "backward", "stage_backward",
-           "audit_case", "video", "video_pair"}
+           "ceiling_backward", "audit_case", "video", "video_pair"}
+#: The jobs that run an inverse map in the closed loop.
+CLOSED_LOOP = {"learn", "backward", "stage_backward", "ceiling_backward"}
 
 
 @pytest.fixture
@@ -49,12 +51,12 @@ def test_every_rule_has_a_script_and_all_hashes_differ(pkg):
 
 def test_controller_change_reruns_learn_and_backward_only(pkg):
     got = changed_after(pkg, "controller", lambda s: s + "\nEXTRA_CONSTANT = 1\n")
-    assert got == {"learn", "backward", "stage_backward"}
+    assert got == CLOSED_LOOP
 
 
 def test_compiled_loop_change_reruns_learn_and_backward_only(pkg):
     got = changed_after(pkg, "closed_loop", lambda s: s + "\nEXTRA_CONSTANT = 1\n")
-    assert got == {"learn", "backward", "stage_backward"}
+    assert got == CLOSED_LOOP
 
 
 def test_figures_change_reruns_the_figure_jobs_only(pkg):
@@ -110,7 +112,7 @@ def test_third_party_versions_of_imported_packages_are_in_the_hash(pkg):
         dists = dict(h.packages)
         assert ("mujoco" in dists) == (s.stem in PHYSICS), (s.stem, dists)
         # a backward test reads a nonlinear net from its checkpoint (torch's file)
-        assert ("torch" in dists) == (s.stem in ("learn", "backward", "stage_backward")), (
+        assert ("torch" in dists) == (s.stem in CLOSED_LOOP), (
             s.stem, dists)
         assert all(v and v != "not installed" for v in dists.values()), (s.stem, dists)
     assert "PyYAML" in dict(codehash.script_hash(SCRIPTS[0], pkg).packages), (

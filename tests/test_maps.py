@@ -19,8 +19,14 @@ from g2p.limits import binds, limits_table
 from g2p.names import QUADRUPED
 from g2p.net import NetSpec, input_scale
 from g2p.reference import least_squares_affine
-from g2p.stats import COMPARISONS, anova_table, final_forward, map_comparisons
-from g2p.tables import BACKWARD_SCHEMA, backward_frame, configuration_name, labelled, stack
+from g2p.stats import (
+    COMPARISONS,
+    anova_table,
+    final_forward,
+    map_comparisons,
+    stack_runs,
+)
+from g2p.tables import BACKWARD_SCHEMA, backward_frame, configuration_name, labelled
 from g2p.training import sample_rows
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
@@ -105,9 +111,9 @@ def _run(conf: Configuration, seed: int, errs: dict[str, float]) -> pl.DataFrame
 
 def test_a_linear_study_keeps_the_papers_columns_and_a_mixed_one_gets_the_form():
     lin, tanh = Configuration(True, True, "multi"), Configuration(True, True, "multi", "tanh")
-    only_linear = stack([_run(lin, 0, {"air": 0.1}), _run(lin, 1, {"air": 0.2})])
+    only_linear = stack_runs([_run(lin, 0, {"air": 0.1}), _run(lin, 1, {"air": 0.2})])
     assert only_linear.columns == list(BACKWARD_SCHEMA)
-    mixed = stack([_run(lin, 0, {"air": 0.1}), _run(tanh, 0, {"air": 0.05})])
+    mixed = stack_runs([_run(lin, 0, {"air": 0.1}), _run(tanh, 0, {"air": 0.05})])
     assert mixed.columns == list(labelled(BACKWARD_SCHEMA, {"activation": None}))
     assert mixed["activation"].to_list() == ["linear", "tanh"]
     assert mixed.select(configuration_name(mixed))["feedback"].to_list() == [
@@ -134,7 +140,7 @@ def test_the_forms_anova_separates_linear_from_nonlinear_runs():
             e = 0.1 + 0.01 * rng.random()
             frames.append(_run(Configuration(fb, False, "multi"), seed, {"air": e}))
             frames.append(_run(Configuration(fb, False, "multi", "tanh"), seed, {"air": e / 10}))
-    bwd = stack(frames)
+    bwd = stack_runs(frames)
     fwd = bwd.select("curriculum", "task", "feedback", "tactile", "ann", "activation", "seed",
                      "case", "rmse_rad", "rmse_rel").with_columns(
         stage=pl.lit(0, pl.Int64), refinement=pl.lit(1, pl.Int64))
@@ -198,7 +204,7 @@ def test_binds_names_the_form_only_when_the_ceiling_is_clearly_lower():
 
 def test_limits_table_means_the_three_maps_on_the_ceilings_seeds():
     conf = Configuration(True, True, "multi")
-    bwd = stack([_run(conf, s, {"air": 0.02 * (s + 1), "floor": 0.03}) for s in range(4)])
+    bwd = stack_runs([_run(conf, s, {"air": 0.02 * (s + 1), "floor": 0.03}) for s in range(4)])
     ceil = bwd.filter(pl.col("seed") < 2).select(
         "curriculum", "task", "feedback", "tactile", "ann", "seed", "case",
         (pl.col("rmse_rad") * 0.5).alias("rmse_rad"), "rmse_rel").with_columns(
@@ -219,7 +225,7 @@ def test_replication_keeps_the_forms_apart_and_sets_the_authors_beside_the_linea
 
     best, best_tanh = Configuration(True, True, "multi"), Configuration(True, True, "multi",
                                                                         "tanh")
-    bwd = stack([_run(c, s, {"air": 0.05 if c.linear else 0.01}) for c in (best, best_tanh)
+    bwd = stack_runs([_run(c, s, {"air": 0.05 if c.linear else 0.01}) for c in (best, best_tanh)
                  for s in range(3)])
     authors = {"best": {"cyclical": {"air": 3.0}}}
     tab = replication_table(bwd, authors, 0.15, 200, 0).sort("configuration")

@@ -30,6 +30,16 @@ def config_cols(df: pl.DataFrame, cols: Sequence[str]) -> list[str]:
     return out
 
 
+def stack_runs(frames: Sequence[pl.DataFrame]) -> pl.DataFrame:
+    """Per-run tables stacked into one; when some runs are of nonlinear maps, the linear ones
+    get ``activation`` = ``linear`` (the map's form is then a column of the study)."""
+    if not any("activation" in f.columns for f in frames):
+        return pl.concat(frames) if frames else pl.DataFrame()
+    cols = next(f.columns for f in frames if "activation" in f.columns)
+    return pl.concat([f if "activation" in f.columns else f.with_columns(
+        activation=pl.lit("linear", pl.String())).select(cols) for f in frames])
+
+
 #: Canonical easy-to-hard case order, used wherever no curriculum order applies (backward).
 CASE_ORDER: tuple[str, ...] = ("air", "floor", "light", "heavy")
 

@@ -43,7 +43,7 @@ STAGE_BACKWARD_SCHEMA: dict[str, pl.DataType] = {
 def labelled(schema: dict[str, pl.DataType], labels: dict) -> dict[str, pl.DataType]:
     """``schema`` with the map's form (``activation``) after ``ann`` when a run's ``labels``
     carry one: a nonlinear map's run. A linear run's rows keep the paper's columns, so a study
-    of linear maps only has the tables it always had (``stack`` fills the column)."""
+    of linear maps only has the tables it always had (``stats.stack_runs`` fills the column)."""
     if "activation" not in labels:
         return schema
     out: dict[str, pl.DataType] = {}
@@ -52,16 +52,6 @@ def labelled(schema: dict[str, pl.DataType], labels: dict) -> dict[str, pl.DataT
         if k == "ann":
             out["activation"] = pl.String()
     return out
-
-
-def stack(frames: Sequence[pl.DataFrame]) -> pl.DataFrame:
-    """Per-run tables stacked into one; when some runs are of nonlinear maps, the linear ones
-    get ``activation`` = ``linear`` (the map's form is then a column of the study)."""
-    if not any("activation" in f.columns for f in frames):
-        return pl.concat(frames) if frames else pl.DataFrame()
-    cols = next(f.columns for f in frames if "activation" in f.columns)
-    return pl.concat([f if "activation" in f.columns else f.with_columns(
-        activation=pl.lit("linear", pl.String())).select(cols) for f in frames])
 
 
 def configuration_name(df: pl.DataFrame) -> pl.Expr:

@@ -15,10 +15,10 @@ from g2p.pipeline.jobs import loading, log
 
 def concat_job(inputs: list[str | Path], out: str | Path, code: str | None = None) -> None:
     """Stack per-run tables into one (the user-facing table)."""
-    from g2p.tables import stack
+    from g2p.stats import stack_runs
 
     frames = [io.read_parquet(p) for p in inputs]
-    df = stack(frames)
+    df = stack_runs(frames)
     io.write_parquet(df, out, io.provenance(config_hash([str(p) for p in inputs]), None, code,
                                             n_runs=len(frames)))
 
