@@ -14,7 +14,13 @@ from g2p import injury
 from g2p import settings as settings_mod
 from g2p.config import ConfigError, load
 from g2p.settings import validate
-from g2p.tables import BACKWARD_SCHEMA, FORWARD_SCHEMA, STAGE_BACKWARD_SCHEMA
+from g2p.tables import (
+    BACKWARD_SCHEMA,
+    FORWARD_SCHEMA,
+    STAGE_BACKWARD_SCHEMA,
+    labelled,
+    stack,
+)
 
 INJURY_FILES = ("config/config.yaml", "config/injury.yaml")
 
@@ -205,3 +211,82 @@ def test_summary_states_both_verdicts(d):
     # no seed recovers from the cut within its one refinement: median and bounds past it
     assert "| injury | cyclical | fb1-tac0-multi | 3 | cut | 0/4 | > 1 [> 1, > 1] |" in text
     assert "| not shown | > 1 [> 1, > 1] |" in text  # beside the TOST verdict
+
+
+# --- both map forms -----------------------------------------------------------------------------
+
+def _tanh(df: pl.DataFrame) -> pl.DataFrame:
+    """The same rows as a nonlinear map's run (``activation`` after ``ann``)."""
+    return df.with_columns(activation=pl.lit("tanh")).select(
+        *df.columns[: df.columns.index("ann") + 1], "activation",
+        *df.columns[df.columns.index("ann") + 1:])
+
+
+def test_both_map_forms_are_their_own_configurations(d):
+    """Runs of a nonlinear map are not pooled with the linear ones: every table has a group
+    per form, with ``activation`` after ``ann``; the summary names the tanh configuration."""
+    lin = _forward({("injury", s): [[0.2, 0.1], [0.2, 0.1 + s * 1e-3], [0.3, 0.1 + s * 2e-3],
+                                    [0.3, 0.2]] for s in range(4)})
+    # the tanh map recovers from the cut, the linear one does not
+    tanh = _tanh(lin.with_columns(
+        rmse_rad=pl.when((pl.col("stage") == 3) & (pl.col("refinement") > 0))
+        .then(0.1).otherwise(pl.col("rmse_rad"))))
+    fwd = stack([lin, tanh])
+    assert fwd.columns.index("activation") == fwd.columns.index("ann") + 1
+    rec = injury.recovery(fwd, d)
+    expect = list(injury._schema(injury.RECOVERY_SCHEMA, fwd))
+    assert rec.columns == expect and expect.index("activation") == expect.index("ann") + 1
+    assert rec.height == 2 * injury.recovery(lin, d).height
+    cut = rec.filter(pl.col("stage") == 3)
+    assert cut.group_by("activation").agg(pl.col("recovered").sum()).sort(
+        "activation").rows() == [("linear", 0), ("tanh", 4)]
+    summ = injury.recovery_summary(rec)
+    eq = injury.equivalence(fwd, d)
+    surv = injury.survival(rec)
+    for table, schema in ((summ, injury.RECOVERY_SUMMARY_SCHEMA),
+                          (eq, injury.EQUIVALENCE_SCHEMA), (surv, injury.SURVIVAL_SCHEMA)):
+        assert table.columns == list(injury._schema(schema, fwd))
+        assert sorted(set(table["activation"])) == ["linear", "tanh"]
+    assert summ.height == eq.height == 2 * 2  # forms x post-onset stages
+    # the linear rows are those of the linear runs alone
+    assert summ.filter(pl.col("activation") == "linear").drop("activation").equals(
+        injury.recovery_summary(injury.recovery(lin, d)))
+    h = pl.DataFrame(schema=injury._schema(injury.HEALTHY_SCHEMA, fwd))
+    text = injury.summary_markdown(summ, eq, h, surv, d, {"command": "snakemake"})
+    assert "| injury | cyclical | fb1-tac0-multi | 3 | cut | 0/4 | > 1 [> 1, > 1] |" in text
+    assert "| injury | cyclical | fb1-tac0-multi-tanh | 3 | cut | 4/4 | 1 [1, 1] |" in text
+
+
+def test_healthy_body_of_both_forms(d):
+    rows, stage_rows = [], []
+    for act, harm in (("linear", 1.4), ("tanh", 1.0)):
+        for seed in range(5):
+            for case in ("air", "floor"):
+                e = 0.05 + 0.01 * seed
+                lab = {"curriculum": "injury", "task": "p2p", "feedback": True, "tactile": False,
+                       "ann": "multi", "activation": act, "seed": seed, "case": case,
+                       "lsq_rmse_rad": e, "lsq_rmse_rel": e}
+                rows.append({**lab, "rmse_rad": e * harm * (1 + 1e-3 * seed), "rmse_rel": 0.0})
+                stage_rows.append({**lab, "rmse_rad": e, "rmse_rel": 0.0, "stage": 1,
+                                   "stage_case": "floor"})
+    form = {"activation": "tanh"}
+    h = injury.healthy_body(
+        pl.DataFrame(stage_rows, schema=labelled(STAGE_BACKWARD_SCHEMA, form)),
+        pl.DataFrame(rows, schema=labelled(BACKWARD_SCHEMA, form)), d)
+    assert h.columns == list(labelled(injury.HEALTHY_SCHEMA, form))
+    by = {(r["activation"], r["case"]): r for r in h.iter_rows(named=True)}
+    assert len(by) == 4 and {r["n"] for r in by.values()} == {5}
+    assert by[("linear", "air")]["ratio"] == pytest.approx(1.4, rel=0.01)
+    assert by[("tanh", "air")]["not_harmed"] and not by[("linear", "air")]["not_harmed"]
+
+
+def test_forward_figure_has_a_panel_per_map_form(d, tmp_path):
+    from g2p.figures import injury_forward_figure
+
+    lin = _forward({(cur, s): [[0.2, 0.1], [0.2, 0.1], [0.3, 0.1], [0.3, 0.2]]
+                    for cur in ("injury", "injury_control") for s in range(2)})
+    fig = injury_forward_figure(stack([lin, _tanh(lin)]), "cyclical",
+                                (d.curriculum, d.control), d.onset, tmp_path / "forward")
+    assert [ax.get_title() for ax in fig.axes if ax.get_visible()] == [
+        "fb1-tac0-multi", "fb1-tac0-multi-tanh"]
+    assert (tmp_path / "forward.png").stat().st_size > 0

@@ -224,3 +224,28 @@ def test_survival_figure_draws_each_curriculum_and_stage(tmp_path):
     assert (tmp_path / "survival_cyclical.svg").stat().st_size > 0
     with pytest.raises(ValueError, match="p2p"):
         injury_survival_figure(surv, "p2p", tmp_path / "none")
+
+
+def test_survival_figure_labels_a_nonlinear_map_by_its_full_name(tmp_path):
+    """The tanh twin of a configuration is its own curve, named in full, dashed in the colour
+    of the linear map's."""
+    from g2p.figures import injury_survival_figure
+    from g2p.tables import stack
+
+    lin = _recovery({"multi": [(0, 4), (2, 4), (None, 4)], "single": [(None, 4)] * 3})
+    tanh = _recovery({"multi": [(1, 4), (1, 4), (1, 4)]}).with_columns(
+        activation=pl.lit("tanh"))
+    surv = injury.survival(stack([lin, tanh.select(*lin.columns[:5], "activation",
+                                                   *lin.columns[5:])]))
+    assert surv.columns.index("activation") == surv.columns.index("ann") + 1
+    med = {(r["ann"], r["activation"]): r["median"]
+           for r in injury.survival_medians(surv).iter_rows(named=True)}
+    assert med == {("multi", "linear"): 2.0, ("single", "linear"): None, ("multi", "tanh"): 1.0}
+    fig = injury_survival_figure(surv, "cyclical", tmp_path / "survival_cyclical")
+    lines = {ln.get_label(): ln for ln in fig.axes[0].get_lines()
+             if not ln.get_label().startswith("_")}
+    assert sorted(lines) == ["fb1-tac0-multi", "fb1-tac0-multi-tanh", "fb1-tac0-single"]
+    assert lines["fb1-tac0-multi-tanh"].get_linestyle() == "--"
+    assert lines["fb1-tac0-multi"].get_linestyle() == "-"
+    assert lines["fb1-tac0-multi-tanh"].get_color() == lines["fb1-tac0-multi"].get_color()
+    assert lines["fb1-tac0-single"].get_color() != lines["fb1-tac0-multi"].get_color()

@@ -18,6 +18,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
+from g2p.config import Configuration
 from g2p.io import atomic_write
 from g2p.settings import Cyclical
 from g2p.stats import (
@@ -351,7 +352,8 @@ def injury_survival_figure(survival: pl.DataFrame, task: str, path_stem: str | P
     """Attempts to recover from injury (``g2p.injury.survival``): per curriculum (rows) and
     post-onset stage (columns), the Kaplan-Meier fraction of seeds not yet back within the
     tolerance against the refinement, one step curve per configuration, censored seeds as
-    ticks, the half marked.
+    ticks, the half marked. A nonlinear map's configuration (``fb1-tac1-multi-tanh``) is
+    dashed, in the colour of the same configuration with the linear map.
     """
     df = survival.filter(pl.col("task") == task)
     if df.is_empty():
@@ -361,7 +363,13 @@ def injury_survival_figure(survival: pl.DataFrame, task: str, path_stem: str | P
     curricula = list(dict.fromkeys(df.sort("curriculum")["curriculum"]))
     panels = sorted(df["stage"].unique())
     confs = sorted(df["configuration"].unique())
-    colours = dict(zip(confs, _seaborn().color_palette("tab10", len(confs)), strict=True))
+    forms = {c: Configuration.parse(c) for c in confs}
+    bases = sorted({Configuration(f.feedback, f.tactile, f.ann).name for f in forms.values()})
+    palette = dict(zip(bases, _seaborn().color_palette(
+        "tab10" if len(bases) <= 10 else "husl", len(bases)), strict=True))
+    colours = {c: palette[Configuration(f.feedback, f.tactile, f.ann).name]
+               for c, f in forms.items()}
+    styles = {c: "-" if f.linear else "--" for c, f in forms.items()}
     fig = _new_figure(3.6 * len(panels) + 1.8, 2.8 * len(curricula) + 0.6)
     axes = fig.subplots(len(curricula), len(panels), sharex=True, sharey=True, squeeze=False)
     for i, cur in enumerate(curricula):
@@ -375,7 +383,7 @@ def injury_survival_figure(survival: pl.DataFrame, task: str, path_stem: str | P
                 t, s = g["refinement"].to_numpy(), g["survival"].to_numpy()
                 # S is 1 before the first refinement; each step holds until the next one
                 ax.step([t[0] - 0.5, *t, t[-1] + 0.5], [1.0, *s, s[-1]], where="post",
-                        color=colours[conf], linewidth=1.2,
+                        color=colours[conf], linestyle=styles[conf], linewidth=1.2,
                         label=conf if (i, j) == (0, 0) else None)
                 cens = g.filter(pl.col("censored") > 0)
                 ax.plot(cens["refinement"].to_numpy(), cens["survival"].to_numpy(), "|",

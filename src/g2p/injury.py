@@ -22,6 +22,10 @@ stage's checkpoint), as plain functions over polars frames:
   map is shown to be at most 10 % worse. The control curriculum gets the same tests, so a
   verdict can be told apart from what further stages on a healthy body do anyway.
 
+Runs are grouped by configuration, and by the map's form too when the tables have it (an
+``activation`` column: a study with nonlinear maps, ``g2p.tables.stack``): every output then
+carries ``activation`` after ``ann``; a study of linear maps only keeps the columns it had.
+
 No simulator, no torch: the job starts fast.
 """
 
@@ -35,22 +39,39 @@ import numpy as np
 import polars as pl
 from scipy import stats as sps
 
+from g2p.config import Configuration
 from g2p.settings import InjuryPlan
+from g2p.stats import config_cols
+from g2p.tables import labelled
 
-#: Columns naming one configuration within a task and curriculum.
+#: Columns naming one configuration within a task and curriculum (with ``activation`` after
+#: ``ann`` where a table has the map's form: ``run_keys``).
 RUN_KEYS: tuple[str, ...] = ("curriculum", "task", "feedback", "tactile", "ann")
 RAD_TO_DEG = 180.0 / math.pi
 
 
+def run_keys(df: pl.DataFrame) -> list[str]:
+    """The columns naming one configuration of ``df``'s rows: ``RUN_KEYS``, and the map's form
+    (``activation``, after ``ann``) when ``df`` has it."""
+    return config_cols(df, RUN_KEYS)
+
+
+def _schema(schema: dict[str, pl.DataType], df: pl.DataFrame) -> dict[str, pl.DataType]:
+    """An output ``schema`` for input ``df``: with ``activation`` after ``ann`` when ``df`` has
+    it (``tables.labelled``), unchanged otherwise."""
+    return labelled(schema, dict.fromkeys(df.columns))
+
+
 # --- recovery -------------------------------------------------------------------------------------
 
-def _run_cols() -> list[str]:
-    return [*RUN_KEYS, "seed"]
+def _run_cols(df: pl.DataFrame) -> list[str]:
+    return [*run_keys(df), "seed"]
 
 
 def last_attempts(forward: pl.DataFrame) -> pl.DataFrame:
     """Per run and stage: the case and the error of the stage's last attempt."""
-    return (forward.sort("refinement").group_by([*_run_cols(), "stage"], maintain_order=True)
+    return (forward.sort("refinement")
+            .group_by([*_run_cols(forward), "stage"], maintain_order=True)
             .agg(pl.col("case").last(), pl.col("rmse_rad").last(),
                  pl.col("refinement").max().alias("last_refinement")))
 
@@ -58,7 +79,7 @@ def last_attempts(forward: pl.DataFrame) -> pl.DataFrame:
 def _baseline(forward: pl.DataFrame, d: InjuryPlan) -> pl.DataFrame:
     """Per run: the error of the last attempt in the baseline (last healthy) stage."""
     return (last_attempts(forward).filter(pl.col("stage") == d.baseline_stage)
-            .select(*_run_cols(), pl.col("rmse_rad").alias("baseline_rmse_rad")))
+            .select(*_run_cols(forward), pl.col("rmse_rad").alias("baseline_rmse_rad")))
 
 
 def _studied(forward: pl.DataFrame, d: InjuryPlan) -> pl.DataFrame:
@@ -81,17 +102,19 @@ def recovery(forward: pl.DataFrame, d: InjuryPlan) -> pl.DataFrame:
     after it. ``refinements`` is null and ``recovered`` false where no attempt of the stage
     got there (censored at the stage's last refinement, ``censored_at``).
     """
-    fwd = _studied(forward, d).join(_baseline(forward, d), on=_run_cols(), how="inner")
+    runs = _run_cols(forward)
+    fwd = _studied(forward, d).join(_baseline(forward, d), on=runs, how="inner")
     fwd = fwd.filter(pl.col("stage") >= d.onset).with_columns(
         threshold_rad=pl.col("baseline_rmse_rad") * (1.0 + d.tolerance))
-    out = (fwd.sort("refinement").group_by([*_run_cols(), "stage"], maintain_order=True)
+    out = (fwd.sort("refinement").group_by([*runs, "stage"], maintain_order=True)
            .agg(pl.col("case").first(), pl.col("baseline_rmse_rad").first(),
                 pl.col("threshold_rad").first(),
                 pl.col("refinement").filter(pl.col("rmse_rad") <= pl.col("threshold_rad"))
                 .min().alias("refinements"),
                 pl.col("refinement").max().alias("censored_at"))
            .with_columns(recovered=pl.col("refinements").is_not_null()))
-    return out.select(list(RECOVERY_SCHEMA)).cast(RECOVERY_SCHEMA).sort([*_run_cols(), "stage"])
+    schema = _schema(RECOVERY_SCHEMA, forward)
+    return out.select(list(schema)).cast(schema).sort([*runs, "stage"])
 
 
 #: One half, and the rounding of a Kaplan-Meier product of a few hundred factors: a fraction
@@ -130,15 +153,17 @@ RECOVERY_SUMMARY_SCHEMA: dict[str, pl.DataType] = {
 def recovery_summary(rec: pl.DataFrame) -> pl.DataFrame:
     """Per configuration and post-onset stage: seeds, seeds recovered, median refinements
     (Kaplan-Meier over seeds; null: fewer than half recovered within the stage)."""
+    keys = [*run_keys(rec), "stage", "case"]
     rows = []
-    for key, g in rec.group_by([*RUN_KEYS, "stage", "case"], maintain_order=True):
+    for key, g in rec.group_by(keys, maintain_order=True):
         times = np.where(g["recovered"].to_numpy(), g["refinements"].fill_null(0).to_numpy(),
                          g["censored_at"].to_numpy())
-        rows.append({**dict(zip([*RUN_KEYS, "stage", "case"], key, strict=True)),
+        rows.append({**dict(zip(keys, key, strict=True)),
                      "n": g.height, "n_recovered": int(g["recovered"].sum()),
                      "median_refinements": km_median(times, g["recovered"].to_numpy()),
                      "max_refinement": int(g["censored_at"].max())})
-    return pl.DataFrame(rows, schema=RECOVERY_SUMMARY_SCHEMA).sort([*RUN_KEYS, "stage"])
+    return pl.DataFrame(rows, schema=_schema(RECOVERY_SUMMARY_SCHEMA, rec)).sort(
+        [*run_keys(rec), "stage"])
 
 
 # --- survival: attempts to recover ---------------------------------------------------------------
@@ -222,15 +247,16 @@ def survival(rec: pl.DataFrame, alpha: float = 0.05) -> pl.DataFrame:
     ``ci_high`` (``median_interval``, the median's 1 - alpha Brookmeyer-Crowley interval)
     repeat on every row of a group; null: past the follow-up.
     """
+    keys = [*run_keys(rec), "stage", "case"]
     rows = []
-    for key, g in rec.group_by([*RUN_KEYS, "stage", "case"], maintain_order=True):
+    for key, g in rec.group_by(keys, maintain_order=True):
         ok = g["recovered"].to_numpy()
         times = np.where(ok, g["refinements"].fill_null(0).to_numpy(),
                          g["censored_at"].to_numpy())
         followup = int(g["censored_at"].max())
         median, low, high = median_interval(times, ok, alpha)
         km = kaplan_meier(times, ok)
-        group = {**dict(zip([*RUN_KEYS, "stage", "case"], key, strict=True)), "n": g.height,
+        group = {**dict(zip(keys, key, strict=True)), "n": g.height,
                  "n_recovered": int(ok.sum()), "followup": followup, "median": median,
                  "ci_low": low, "ci_high": high}
         surv, se = 1.0, 0.0
@@ -242,14 +268,14 @@ def survival(rec: pl.DataFrame, alpha: float = 0.05) -> pl.DataFrame:
                          "recovered": int(np.sum((times == t) & ok)),
                          "censored": int(np.sum((times == t) & ~ok)), "survival": surv,
                          "se": se})
-    return (pl.DataFrame(rows, schema=SURVIVAL_SCHEMA)
-            .sort([*RUN_KEYS, "stage", "refinement"]))
+    return (pl.DataFrame(rows, schema=_schema(SURVIVAL_SCHEMA, rec))
+            .sort([*run_keys(rec), "stage", "refinement"]))
 
 
 def survival_medians(surv: pl.DataFrame) -> pl.DataFrame:
     """One row per group of ``survival``: its seeds, recoveries, follow-up, median and
     interval."""
-    keys = [*RUN_KEYS, "stage", "case"]
+    keys = [*run_keys(surv), "stage", "case"]
     return surv.group_by(keys, maintain_order=True).agg(
         pl.col("n", "n_recovered", "followup", "median", "ci_low", "ci_high").first())
 
@@ -260,7 +286,7 @@ def _time(t: object, followup: object) -> str:
 
 def median_text(row: Mapping[str, object]) -> str:
     """A group's median and interval as the summary writes them: ``3 [2, 4]``, a value past
-    the follow-up as ``> 31``."""
+    the follow-up as ``> 31``.    """
     f = row["followup"]
     return f"{_time(row['median'], f)} [{_time(row['ci_low'], f)}, {_time(row['ci_high'], f)}]"
 
@@ -328,18 +354,20 @@ EQUIVALENCE_SCHEMA: dict[str, pl.DataType] = {
 def equivalence(forward: pl.DataFrame, d: InjuryPlan) -> pl.DataFrame:
     """Per configuration and post-onset stage (both curricula): the last attempt against the
     run's last baseline attempt, paired by seed; ``equivalent`` where p_tost <= alpha."""
-    last = last_attempts(_studied(forward, d)).join(_baseline(forward, d), on=_run_cols())
+    last = last_attempts(_studied(forward, d)).join(_baseline(forward, d),
+                                                    on=_run_cols(forward))
+    keys = [*run_keys(forward), "stage", "case"]
     rows = []
-    for key, g in last.filter(pl.col("stage") >= d.onset).group_by(
-            [*RUN_KEYS, "stage", "case"], maintain_order=True):
+    for key, g in last.filter(pl.col("stage") >= d.onset).group_by(keys, maintain_order=True):
         r = paired_ratio(g["rmse_rad"].to_numpy(), g["baseline_rmse_rad"].to_numpy(), d.margin)
-        rows.append({**dict(zip([*RUN_KEYS, "stage", "case"], key, strict=True)), "n": r.n,
+        rows.append({**dict(zip(keys, key, strict=True)), "n": r.n,
                      "baseline_mean_deg": float(g["baseline_rmse_rad"].mean()) * RAD_TO_DEG,
                      "mean_deg": float(g["rmse_rad"].mean()) * RAD_TO_DEG, "ratio": r.ratio,
                      "ci_low": r.ci_low, "ci_high": r.ci_high, "p_lower": r.p_lower,
                      "p_upper": r.p_upper, "p_tost": r.p_tost, "p_diff": r.p_diff,
                      "equivalent": bool(r.p_tost <= d.alpha)})
-    return pl.DataFrame(rows, schema=EQUIVALENCE_SCHEMA).sort([*RUN_KEYS, "stage"])
+    return pl.DataFrame(rows, schema=_schema(EQUIVALENCE_SCHEMA, forward)).sort(
+        [*run_keys(forward), "stage"])
 
 
 HEALTHY_SCHEMA: dict[str, pl.DataType] = {
@@ -359,28 +387,45 @@ def healthy_body(stage_backward: pl.DataFrame, backward: pl.DataFrame,
     ``ratio`` is final / stage (geometric mean); ``not_harmed`` where the one-sided test of
     ratio >= 1 + margin rejects at alpha (non-inferiority; ``p_noninferior``).
     """
-    cols = [*_run_cols(), "case"]
+    stage_backward, backward = _same_form(stage_backward, backward)
+    cols = [*_run_cols(backward), "case"]
     stage = (stage_backward.filter(pl.col("stage") == d.baseline_stage)
              .select(*cols, pl.col("rmse_rad").alias("stage_rmse_rad")))
     both = (backward.filter(pl.col("curriculum").is_in([d.curriculum, d.control])
                             & pl.col("case").is_in(list(d.healthy_cases)))
             .select(*cols, "rmse_rad").join(stage, on=cols))
+    keys = [*run_keys(backward), "case"]
     rows = []
-    for key, g in both.group_by([*RUN_KEYS, "case"], maintain_order=True):
+    for key, g in both.group_by(keys, maintain_order=True):
         r = paired_ratio(g["rmse_rad"].to_numpy(), g["stage_rmse_rad"].to_numpy(), d.margin)
-        rows.append({**dict(zip([*RUN_KEYS, "case"], key, strict=True)), "n": r.n,
+        rows.append({**dict(zip(keys, key, strict=True)), "n": r.n,
                      "stage_mean_deg": float(g["stage_rmse_rad"].mean()) * RAD_TO_DEG,
                      "final_mean_deg": float(g["rmse_rad"].mean()) * RAD_TO_DEG,
                      "ratio": r.ratio, "ci_low": r.ci_low, "ci_high": r.ci_high,
                      "p_noninferior": r.p_upper, "p_diff": r.p_diff,
                      "not_harmed": bool(r.p_upper <= d.alpha)})
-    return pl.DataFrame(rows, schema=HEALTHY_SCHEMA).sort([*RUN_KEYS, "case"])
+    return pl.DataFrame(rows, schema=_schema(HEALTHY_SCHEMA, backward)).sort(
+        [*run_keys(backward), "case"])
+
+
+def _same_form(a: pl.DataFrame, b: pl.DataFrame) -> tuple[pl.DataFrame, pl.DataFrame]:
+    """Two tables to be joined on their runs, both with ``activation`` when one has it (the
+    other's rows are then linear maps', as ``tables.stack`` fills them)."""
+    if ("activation" in a.columns) == ("activation" in b.columns):
+        return a, b
+    lin = pl.lit("linear", pl.String())
+    return (a if "activation" in a.columns else a.with_columns(activation=lin),
+            b if "activation" in b.columns else b.with_columns(activation=lin))
 
 
 # --- the written verdicts -------------------------------------------------------------------------
 
 def _config_name(row: Mapping[str, object]) -> str:
-    return f"fb{int(bool(row['feedback']))}-tac{int(bool(row['tactile']))}-{row['ann']}"
+    """A row's configuration name (``Configuration.name``): a nonlinear map's ends in its
+    activation (``fb1-tac1-multi-tanh``), a linear one's is the paper's."""
+    return Configuration(feedback=bool(row["feedback"]), tactile=bool(row["tactile"]),
+                         ann=str(row["ann"]),
+                         activation=str(row.get("activation") or "linear")).name
 
 
 def _f(x: float | None, digits: int = 2) -> str:
@@ -413,12 +458,14 @@ def summary_markdown(rec_summary: pl.DataFrame, equiv: pl.DataFrame, healthy: pl
     (``surv``: ``survival``'s, for the median's interval beside each verdict)."""
     pct = f"{d.margin:.0%}"
     level = f"{(1 - d.alpha) * 100:g} %"
-    keys = [*RUN_KEYS, "stage", "case"]
-    medians = {tuple(r[k] for k in keys): median_text(r)
-               for r in survival_medians(surv).iter_rows(named=True)}
+
+    def cell(r: Mapping[str, object]) -> tuple:  # a group, whatever the table's columns
+        return r["curriculum"], r["task"], _config_name(r), r["stage"], r["case"]
+
+    medians = {cell(r): median_text(r) for r in survival_medians(surv).iter_rows(named=True)}
 
     def med(r: Mapping[str, object]) -> str:
-        return medians.get(tuple(r[k] for k in keys), "n/a")
+        return medians.get(cell(r), "n/a")
 
     lines = ["# Lifelong learning through injury", "",
              *(f"- {k}: {v}" for k, v in meta.items()), "",
