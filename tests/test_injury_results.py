@@ -280,6 +280,26 @@ def test_healthy_body_of_both_forms(d):
     assert by[("tanh", "air")]["not_harmed"] and not by[("linear", "air")]["not_harmed"]
 
 
+def test_summary_says_the_budget_beside_the_bound(d):
+    """The times are refinement indices: a budget of 30 refinements ends at refinement 31 (the
+    attempt after the 30th), so a seed that never recovers is past 31, and the page says so.
+    A seed back at that last attempt recovered within the budget: the interval's lower bound
+    is 31, which a bound written ``> 30`` would not tell from never."""
+    rows = [{"curriculum": "injury", "task": "cyclical", "feedback": True, "tactile": False,
+             "ann": "multi", "seed": seed, "stage": 2, "case": "weak", "baseline_rmse_rad": 0.1,
+             "threshold_rad": 0.11, "recovered": seed == 0, "refinements": 31 if seed == 0
+             else None, "censored_at": 31} for seed in range(4)]
+    rec = pl.DataFrame(rows, schema=injury.RECOVERY_SCHEMA)
+    surv = injury.survival(rec)
+    assert set(surv["followup"]) == {31}
+    text = injury.summary_markdown(injury.recovery_summary(rec),
+                                   pl.DataFrame(schema=injury.EQUIVALENCE_SCHEMA),
+                                   pl.DataFrame(schema=injury.HEALTHY_SCHEMA), surv, d, {})
+    assert ("`> 31`: not by refinement 31, the stage's last (the attempt after all of its 30 "
+            "refinements)") in text
+    assert "| injury | cyclical | fb1-tac0-multi | 2 | weak | 1/4 | > 31 [31, > 31] |" in text
+
+
 def test_forward_figure_has_a_panel_per_map_form(d, tmp_path):
     from g2p.figures import injury_forward_figure
 

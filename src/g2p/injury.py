@@ -286,7 +286,13 @@ def _time(t: object, followup: object) -> str:
 
 def median_text(row: Mapping[str, object]) -> str:
     """A group's median and interval as the summary writes them: ``3 [2, 4]``, a value past
-    the follow-up as ``> 31``.    """
+    the follow-up as ``> 31``.
+
+    The values are refinement indices, as the tables and curves count (0: the map before the
+    stage's babbling, k: after k - 1 refinements), so the follow-up of a budget of 30
+    refinements is refinement 31, an attempt within the budget: ``> 30`` would be true of a
+    seed that recovered at it. The summary says the budget beside the bound (``_bound_note``).
+    """
     f = row["followup"]
     return f"{_time(row['median'], f)} [{_time(row['ci_low'], f)}, {_time(row['ci_high'], f)}]"
 
@@ -436,6 +442,18 @@ def _p(x: float | None) -> str:
     return "n/a" if x is None or math.isnan(x) else (f"{x:.2g}" if x >= 1e-4 else f"{x:.1e}")
 
 
+def _bound_note(surv: pl.DataFrame) -> str:
+    """What ``> k`` means on the summary's page, with the stage's last refinement and its
+    budget in numbers where every group has the same follow-up."""
+    last = sorted({int(f) for f in surv["followup"]}) if surv.height else []
+    if len(last) == 1:
+        k = last[0]
+        return (f"`> {k}`: not by refinement {k}, the stage's last (the attempt after all of "
+                f"its {k - 1} refinements)")
+    return ("`> k`: not by the stage's last refinement k (the attempt after all of its k - 1 "
+            "refinements)")
+
+
 def _recovery_verdict(surv: pl.DataFrame, d: InjuryPlan) -> list[str]:
     """Per curriculum: in how many cells half of the seeds recovered within the budget."""
     m = survival_medians(surv)
@@ -477,11 +495,11 @@ def summary_markdown(rec_summary: pl.DataFrame, equiv: pl.DataFrame, healthy: pl
              f"seed's last {d.baseline_case} attempt (0: before the stage's babbling, 1: right "
              "after it, k: after k - 1 refinements), as a survival curve over seeds: a seed "
              "that never recovers is censored at the stage's last refinement k. Median "
-             f"(Kaplan-Meier) [{level} Brookmeyer-Crowley interval]; `> k`: past the stage's "
-             "last refinement (fewer than half recovered, or a bound the budget cannot "
-             "reach). Curves: `survival.parquet`, `survival_{task}.png`.", "",
+             f"(Kaplan-Meier) [{level} Brookmeyer-Crowley interval]; {_bound_note(surv)}: "
+             "fewer than half recovered, or a bound the budget cannot reach. Curves: "
+             "`survival.parquet`, `survival_{task}.png`.", "",
              f"| curriculum | task | configuration | stage | case | recovered | "
-             f"median [{level} CI] |",
+             f"median refinement [{level} CI] |",
              "| --- | --- | --- | --- | --- | --- | --- |"]
     for r in rec_summary.iter_rows(named=True):
         lines.append(f"| {r['curriculum']} | {r['task']} | {_config_name(r)} | {r['stage']} | "
