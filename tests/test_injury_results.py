@@ -12,7 +12,7 @@ from statsmodels.stats.weightstats import ttost_paired
 
 from g2p import injury
 from g2p import settings as settings_mod
-from g2p.config import ConfigError, load
+from g2p.config import ConfigError, configurations, load
 from g2p.settings import validate
 from g2p.tables import (
     BACKWARD_SCHEMA,
@@ -37,7 +37,7 @@ def d(inj_cfg) -> settings_mod.InjuryPlan:
     return settings_mod.injury_plan(s.injury, s.curricula, s.cases)
 
 
-def test_preset_design(d, inj_cfg):
+def test_preset_design(d, inj_cfg, config_path):
     assert (d.curriculum, d.control) == ("injury", "injury_control")
     assert d.stages == ("air", "floor", "weak", "cut")
     assert d.control_stages == ("air", "floor", "floor", "floor")
@@ -45,7 +45,10 @@ def test_preset_design(d, inj_cfg):
     assert d.healthy_cases == ("air", "floor") and d.post_onset == (2, 3)
     assert inj_cfg["results_root"] == "results/injury" and len(inj_cfg["seeds"]) == 14
     assert inj_cfg["study"]["tasks"] == ["cyclical", "p2p"]
-    assert len(inj_cfg["study"]["configurations"]) == 10  # every configuration of the study
+    # the default study's ten configurations, and the best one with the nonlinear map
+    default = load(config_path.parents[1] / "config" / "config.yaml")
+    confs = [c.name for c in configurations(inj_cfg)]
+    assert confs == [c.name for c in configurations(default)] + ["fb1-tac1-multi-tanh"]
 
 
 def test_backward_covers_the_curriculums_cases_once(inj_cfg, settings):
