@@ -1,5 +1,6 @@
 # Tiny injury preset for tests/test_pipeline.py: the injury study's every stage in a few
-# minutes. Not a study: its numbers mean nothing. Run with
+# minutes, one configuration with both map forms (linear and tanh, the nonlinear net small).
+# Not a study: its numbers mean nothing. Run with
 #   snakemake --cores 2 --configfile config/config.yaml config/injury.yaml config/injury_tiny.yaml
 results_root: results/injury_tiny
 babble:
@@ -7,6 +8,8 @@ babble:
 task:
   cyclical: {duration_s: 2.0}
   p2p: {duration_s: 2.0}
+ann:
+  nonlinear: {hidden_single: 8, hidden_multi: 4, batch_size: 1024, epochs_babble: 5, epochs_refine: 2}
 learn:
   refinements: 1
 injury:
@@ -16,6 +19,7 @@ study:
   tasks: [cyclical]
   configurations:
     - {feedback: true, tactile: false, ann: multi}
+    - {feedback: true, tactile: false, ann: multi, activation: tanh}
 audit:
   n_postures: 20
   hold_s: 0.2

@@ -703,6 +703,10 @@ def test_injury_tiny_end_to_end(injury_run):
     grid = study_grid(work, "config/config.yaml", "config/injury.yaml", "config/injury_tiny.yaml")
     root = work / grid["root"]
     n_seeds = len(grid["seeds"])
+    # one configuration with both map forms: the tables have a row set for each
+    forms = [c.activation for c in grid["configurations"]]
+    assert forms == ["linear", "tanh"]
+    n_confs = len(forms)
     fwd = pl.read_parquet(root / "tables" / "forward.parquet")
     stages = {c: fwd.filter(pl.col("curriculum") == c).select("stage", "case").unique()
               .sort("stage").rows() for c in ("injury", "injury_control")}
@@ -731,23 +735,37 @@ def test_injury_tiny_end_to_end(injury_run):
         "air", "floor"]
     inj = root / "injury"
     rec = pl.read_parquet(inj / "recovery.parquet")
-    assert rec.height == 2 * 2 * n_seeds  # curricula x post-onset stages x seeds
+    assert rec.height == n_confs * 2 * 2 * n_seeds  # curricula x post-onset stages x seeds
     assert rec.filter(pl.col("recovered"))["refinements"].null_count() == 0
     eq = pl.read_parquet(inj / "equivalence.parquet")
-    assert eq.height == 2 * 2 and set(eq["n"]) == {n_seeds}
+    assert eq.height == n_confs * 2 * 2 and set(eq["n"]) == {n_seeds}
     assert eq["ratio"].is_finite().all()
     healthy = pl.read_parquet(inj / "healthy.parquet")
-    assert sorted(healthy.select("curriculum", "case").rows()) == [
-        ("injury", "air"), ("injury", "floor"), ("injury_control", "air"),
-        ("injury_control", "floor")]
+    assert sorted(healthy.select("activation", "curriculum", "case").rows()) == [
+        (form, cur, case) for form in forms for cur in ("injury", "injury_control")
+        for case in ("air", "floor")]
     surv = pl.read_parquet(inj / "survival.parquet")
-    assert set(surv["followup"]) == {4} and surv.height == 2 * 2 * 5  # refinements 0 to 4
-    assert (surv.group_by("curriculum", "stage").agg(pl.col("at_risk").first())["at_risk"]
-            == n_seeds).all()
+    assert set(surv["followup"]) == {4}
+    assert surv.height == n_confs * 2 * 2 * 5  # refinements 0 to 4
+    assert (surv.group_by("activation", "curriculum", "stage").agg(pl.col("at_risk").first())[
+        "at_risk"] == n_seeds).all()
+    # the map's form is a column after ann, with both forms, in every injury table
+    for name in ("recovery", "recovery_summary", "equivalence", "healthy", "survival"):
+        t = pl.read_parquet(inj / f"{name}.parquet")
+        assert t.columns.index("activation") == t.columns.index("ann") + 1, name
+        assert sorted(set(t["activation"])) == forms, name
+    for form in forms:  # each form's groups are its own seeds, not a pool of both
+        assert rec.filter(pl.col("activation") == form).height == 2 * 2 * n_seeds
     assert (inj / "survival_cyclical.png").stat().st_size > 0
     summary = (inj / "summary.md").read_text()
     assert "**Verdict**" in summary and "**Verdict (injury_control)**" in summary
     assert "**Recovery (injury)**" in summary and "Brookmeyer-Crowley" in summary
+    assert "`> 4`: not by refinement 4, the stage's last (the attempt after all of its 3 " \
+        "refinements)" in summary
+    # each form's rows: recovery and TOST (curricula x post-onset stages), healthy body
+    # (curricula x healthy cases)
+    for conf in ("fb1-tac0-multi", "fb1-tac0-multi-tanh"):
+        assert summary.count(f"| {conf} |") == 2 * 2 + 2 * 2 + 2 * 2, conf
     assert (inj / "forward_cyclical.png").stat().st_size > 0
     audit = pl.read_parquet(root / "audit" / "body.parquet")
     cut = audit.filter(pl.col("case") == "cut").row(0, named=True)
