@@ -1,7 +1,9 @@
-"""g2p.tools.bench's closed-loop breakdown (its figures are printed, not asserted: no timed
-tests)."""
+"""g2p.tools.bench's closed-loop breakdown and the nonlinear map's step (their figures are
+printed, not asserted: no timed tests)."""
 
 from __future__ import annotations
+
+import math
 
 import pytest
 
@@ -46,3 +48,32 @@ def test_learn_bench_replays_exactly_the_curriculum_steps(config_path):
     assert res["learn_sim_over_replay"] == pytest.approx(
         res["learn_sim_s"] / res["learn_replay_floor_s"])
     assert res["learn_steps"] == sum(res["learn_steps_by_case"].values())
+
+
+def test_map_bench_times_both_loops_on_the_same_steps(settings):
+    res = bench.bench_map(settings, "floor", n_steps=200, repeats=3)
+    a = settings.ann.of("tanh")
+    assert (res["case"], res["activation"], res["structure"]) == ("floor", "tanh", "multi")
+    assert (res["hidden_single"], res["hidden_multi"]) == (a.hidden_single, a.hidden_multi)
+    assert (res["n_steps"], res["repeats"], len(res["ratios"])) == (200, 3, 3)
+    assert res["steps"] == {"affine": 200, "nonlinear": 200} and res["single"]["steps"] == 200
+    for x in (res["ratio"], res["single"]["ratio"], *res["ratios"]):
+        assert math.isfinite(x) and x > 0
+    assert min(res["ratios"]) <= res["ratio"] <= max(res["ratios"])
+    assert all(res[k] > 0 for k in ("affine_step_us", "nonlinear_step_us", "mj_step_us",
+                                    "mj_step_nonlinear_us"))
+    assert res["target_ratio"] == bench.MAP_TARGET_RATIO
+    assert res["meets_target"] == (res["ratio"] <= res["target_ratio"])
+    assert bench.map_line(res).startswith("floor, tanh multi")
+
+
+def test_map_options_need_the_map_bench(config_path, capsys):
+    with pytest.raises(SystemExit):
+        bench.main(["--config", str(config_path), "--activation", "tanh"])
+    assert "only with --map" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        bench.main(["--config", str(config_path), "--map", "moon"])
+    assert "--map: no case 'moon'" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        bench.main(["--map", "--learn"])
+    assert "not allowed with argument" in capsys.readouterr().err

@@ -7,6 +7,14 @@ limits are solved), each the median of several repeats, in microseconds.
 ``g2p bench --loop [CASE] --json``: that closed-loop step taken apart (the C rollout,
 the Python loop replaying the same controls, the compiled loop and the Python loop with the
 study's controller, the controller alone; ``bench_loop``).
+``g2p bench --map [CASE] [--activation tanh] --json``: the nonlinear map's closed-loop step
+against the affine one on CASE (default floor; ``bench_map``): the compiled loop of a net of
+the best configuration's structure (``multi``, touch), the hidden sizes of ``ann.nonlinear``
+(``ann.of``) and fixed random weights, beside the study's affine loop, both with feedback and
+touch on the same trajectory and steps; the median of the interleaved repeats' ratios, its
+target (at most 1.15x) and whether it is met, the bare step of the case, and the ``single``
+net's figures beside.
+``--repeats N`` sets the interleaved repeats of the timed modes (default 7; not ``--learn``).
 ``g2p bench --learn --json``: one whole curriculum (best configuration, cyclical, E2H,
 the config's babbling length and refinements, backward tests) on one core, in seconds.
 
@@ -42,9 +50,10 @@ from g2p import settings
 from g2p.audit import audit_steps, audited_cases
 from g2p.babble import n_steps
 from g2p.body import Body, body_layout, load_case
-from g2p.closed_loop import run_affine
+from g2p.closed_loop import run_affine, run_nonlinear
 from g2p.controller import AffineController
 from g2p.names import Layout
+from g2p.nonlinear import ACTIVATION_CODES, NetWeights, NonlinearController
 from g2p.settings import Settings
 from g2p.sim import Controller, Trial, initial_state, run_closed_loop
 from g2p.tasks import desired
@@ -91,11 +100,16 @@ def _bare_step_us(b: Body, act: np.ndarray, at_once: int = 1) -> float:
     return (time.perf_counter() - t0) / len(act) * 1e6
 
 
-def _study_controller(s: Settings, b: Body, n: int, W: np.ndarray) -> AffineController:
-    """The study's controller shape (feedback and touch) on ``n`` steps of the cyclical task."""
+def _study_trajectory(s: Settings, b: Body, n: int) -> tuple[np.ndarray, ...]:
+    """``n`` steps of the cyclical task (q, dq, ddq), its cycle repeated as needed."""
     target = desired(s.task.cyclical, b.dt, None, b.layout)
     reps = int(np.ceil(n / len(target)))
-    q, dq, ddq = (np.tile(a, (reps, 1))[:n] for a in (target.q, target.dq, target.ddq))
+    return tuple(np.tile(a, (reps, 1))[:n] for a in (target.q, target.dq, target.ddq))
+
+
+def _study_controller(s: Settings, b: Body, n: int, W: np.ndarray) -> AffineController:
+    """The study's controller shape (feedback and touch) on ``n`` steps of the cyclical task."""
+    q, dq, ddq = _study_trajectory(s, b, n)
     return AffineController(W, np.full(b.layout.n_muscles, 0.5), q, dq, ddq, b.dt, True,
                             s.feedback.gains, b.layout.has_touch)
 
@@ -205,6 +219,118 @@ def bench_loop(s: Settings, case: str = "floor", n_steps: int = 4000, repeats: i
     return out_
 
 
+#: ``--map``'s target: the nonlinear closed-loop step at most this times the affine one.
+MAP_TARGET_RATIO = 1.15
+#: The hidden activations ``--map`` can time (the nonlinear ones).
+MAP_ACTIVATIONS = tuple(a for a in ACTIVATION_CODES if a != "linear")
+
+
+def _bench_net(s: Settings, b: Body, n: int, activation: str, ann: str) -> NetWeights:
+    """A fixed random nonlinear net of the study's hidden sizes for ``activation``
+    (``ann.of``), ``ann`` structure with touch: ``InverseMap``'s own initialisation from seed
+    0 (the same in every bench), the inputs scaled by the spread of the ``n`` steps of the
+    cyclical task, the output biases 0.5 (the affine bench map's bias)."""
+    import torch
+
+    from g2p.net import InverseMap, NetSpec, input_scale
+
+    a = s.ann.of(activation)
+    spec = NetSpec(ann=ann, tactile=True, hidden_single=a.hidden_single,
+                   hidden_multi=a.hidden_multi, layout=b.layout, activation=activation)
+    q, dq, ddq = _study_trajectory(s, b, n)
+    model = InverseMap(spec, input_scale(np.hstack([q, dq, ddq, np.zeros((n, b.layout.n_touch))])),
+                       seed=0)
+    with torch.no_grad():
+        model.b2.fill_(0.5)
+    return NetWeights.of(model)
+
+
+def _nonlinear_loop(s: Settings, b: Body, n: int, net: NetWeights) -> tuple[float, Trial]:
+    """``_closed_loop``'s twin: the compiled loop of the nonlinear net, feedback and touch on,
+    on the same ``n`` steps of the cyclical task; per-step microseconds and the trial."""
+    q, dq, ddq = _study_trajectory(s, b, n)
+    ctl = NonlinearController(net, q, dq, ddq, b.dt, True, s.feedback.gains, True)
+    t0 = time.perf_counter()
+    trial = run_nonlinear(b, ctl, n, what="benchmark")
+    return (time.perf_counter() - t0) / n * 1e6, trial
+
+
+def bench_map(s: Settings, case: str = "floor", activation: str = "tanh", n_steps: int = 4000,
+              repeats: int = 7, single: bool = True) -> dict:
+    """The nonlinear map's closed-loop step against the affine one, per step in microseconds.
+
+    A: the study's affine closed loop (``run_affine``, ``_closed_loop``: feedback and touch).
+    B: the compiled closed loop of a nonlinear net (``run_nonlinear``) of the best
+    configuration's structure, ``multi`` with touch, its hidden sizes and ``activation`` from
+    ``ann.of(activation)``, fixed random weights (``_bench_net``), feedback gains from the
+    config, the same desired trajectory and steps. Both are warmed up (numba's compile or
+    cache load) before any timing; then each repeat times A then B, B then A the next (and,
+    with ``single``, the ``single`` net C after B). ``ratio`` is the median of the repeats'
+    B/A, ``affine_step_us`` and ``nonlinear_step_us`` the sides' medians; ``mj_step_us`` the
+    bare step on A's controls (``_bare_step_us``, the floor), ``mj_step_nonlinear_us`` on
+    B's (the two nets' controls are not the same, nor need their contacts cost the same).
+    Every repeat must give each side's warm-up trial bit for bit (the same work), or this
+    raises."""
+    b = load_case(s, case)
+    W = _bench_map(b.layout)
+    a = s.ann.of(activation)
+    nets = {"nonlinear": _bench_net(s, b, n_steps, activation, "multi")}
+    if single:
+        nets["single"] = _bench_net(s, b, n_steps, activation, "single")
+    sides = {"affine": lambda: _closed_loop(s, b, n_steps, W)}
+    sides.update({k: (lambda net=net: _nonlinear_loop(s, b, n_steps, net))
+                  for k, net in nets.items()})
+    first = {k: run()[1] for k, run in sides.items()}  # warm-up, and the trials to repeat
+    times: dict[str, list[float]] = {k: [] for k in sides}
+    bare: dict[str, list[float]] = {"affine": [], "nonlinear": []}
+    for r in range(repeats):
+        for k in list(sides) if r % 2 == 0 else list(reversed(sides)):
+            us, trial = sides[k]()
+            if not np.array_equal(trial.q, first[k].q):
+                raise RuntimeError(f"the {k} closed loop gave another trial on repeat {r}")
+            times[k].append(us)
+        for k in bare:
+            bare[k].append(_bare_step_us(b, first[k].act))
+    med = {k: float(np.median(v)) for k, v in times.items()}
+
+    def ratio(k: str) -> float:
+        return float(np.median([x / y for x, y in zip(times[k], times["affine"], strict=True)]))
+
+    out: dict = {"case": case, "activation": activation, "structure": "multi",
+                 "hidden_single": a.hidden_single, "hidden_multi": a.hidden_multi,
+                 "n_steps": n_steps, "repeats": repeats,
+                 "steps": {k: len(first[k].act) for k in ("affine", "nonlinear")},
+                 "affine_step_us": med["affine"], "nonlinear_step_us": med["nonlinear"],
+                 "ratio": ratio("nonlinear"),
+                 "ratios": [x / y for x, y in zip(times["nonlinear"], times["affine"],
+                                                  strict=True)],
+                 "mj_step_us": float(np.median(bare["affine"])),
+                 "mj_step_nonlinear_us": float(np.median(bare["nonlinear"])),
+                 "target_ratio": MAP_TARGET_RATIO}
+    out["meets_target"] = bool(out["ratio"] <= MAP_TARGET_RATIO)
+    out["affine_over_floor"] = out["affine_step_us"] / out["mj_step_us"]
+    out["nonlinear_over_floor"] = out["nonlinear_step_us"] / out["mj_step_nonlinear_us"]
+    if single:
+        out["single"] = {"hidden": a.hidden_single, "steps": len(first["single"].act),
+                         "nonlinear_step_us": med["single"], "ratio": ratio("single")}
+    return out
+
+
+def map_line(res: dict) -> str:
+    """``bench_map``'s figures in one readable line."""
+    verdict = "met" if res["meets_target"] else "missed"
+    line = (f"{res['case']}, {res['activation']} multi (hidden {res['hidden_multi']}): "
+            f"nonlinear {res['nonlinear_step_us']:.1f} us a step, affine "
+            f"{res['affine_step_us']:.1f} us, ratio {res['ratio']:.3f} (target "
+            f"{res['target_ratio']}: {verdict}); bare mj_step {res['mj_step_us']:.1f} us "
+            f"({res['mj_step_nonlinear_us']:.1f} on the nonlinear controls)")
+    if "single" in res:
+        line += (f"; single (hidden {res['single']['hidden']}): "
+                 f"{res['single']['nonlinear_step_us']:.1f} us, ratio "
+                 f"{res['single']['ratio']:.3f}")
+    return line + f"; medians of {res['repeats']} repeats of {res['n_steps']} steps"
+
+
 def bench_learn(s: Settings, seed: int = 0) -> dict:
     """One curriculum in process, then the bare ``mj_step`` time of its cases (same run)."""
     import torch
@@ -252,21 +378,38 @@ def _replay_floor_s(s: Settings, curriculum: str, seed: int, r) -> float:
 
 
 def main(argv: list[str] | None = None) -> None:
-    ap = argparse.ArgumentParser(prog="g2p bench", description=__doc__)
+    ap = argparse.ArgumentParser(prog="g2p bench", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--config", nargs="+", default=["config/config.yaml"])
     which = ap.add_mutually_exclusive_group()
     which.add_argument("--learn", action="store_true", help="benchmark one whole curriculum")
     which.add_argument("--loop", metavar="CASE", nargs="?", const="floor",
                        help="where a closed-loop step's time goes, on CASE (default floor)")
+    which.add_argument("--map", metavar="CASE", nargs="?", const="floor",
+                       help="the nonlinear net's closed-loop step against the affine one, on "
+                       f"CASE (default floor; target {MAP_TARGET_RATIO}x)")
+    ap.add_argument("--activation", choices=MAP_ACTIVATIONS,
+                    help="--map: the nonlinear net's hidden units (default tanh)")
+    ap.add_argument("--repeats", type=int,
+                    help="interleaved repeats of the timed benchmarks (default 7; not --learn)")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     args = ap.parse_args(argv)
+    if args.activation is not None and args.map is None:
+        ap.error("--activation: only with --map")
+    if args.repeats is not None and (args.learn or args.repeats < 1):
+        ap.error("--repeats: a positive number, not with --learn")
+    repeats = {} if args.repeats is None else {"repeats": args.repeats}
     s = settings.load(*args.config)
-    if args.loop is not None and args.loop not in s.cases:
-        ap.error(f"--loop: no case {args.loop!r} in the config (cases: {', '.join(s.cases)})")
-    res = (bench_learn(s) if args.learn else bench_loop(s, args.loop) if args.loop is not None
-           else bench_steps(s))
+    for flag, case in (("--loop", args.loop), ("--map", args.map)):
+        if case is not None and case not in s.cases:
+            ap.error(f"{flag}: no case {case!r} in the config (cases: {', '.join(s.cases)})")
+    if args.map is not None:
+        res = bench_map(s, args.map, args.activation or "tanh", **repeats)
+        print(json.dumps(res) if args.json else map_line(res))
+        return
+    res = (bench_learn(s) if args.learn else bench_loop(s, args.loop, **repeats)
+           if args.loop is not None else bench_steps(s, **repeats))
     print(json.dumps(res, indent=None if args.json else 2))
-
 
 if __name__ == "__main__":
     main()
