@@ -245,13 +245,19 @@ def _bench_net(s: Settings, b: Body, n: int, activation: str, ann: str) -> NetWe
     return NetWeights.of(model)
 
 
-def _nonlinear_loop(s: Settings, b: Body, n: int, net: NetWeights) -> tuple[float, Trial]:
-    """``_closed_loop``'s twin: the compiled loop of the nonlinear net, feedback and touch on,
-    on the same ``n`` steps of the cyclical task; per-step microseconds and the trial."""
+def _nonlinear_controller(s: Settings, b: Body, n: int, net: NetWeights) -> NonlinearController:
+    """The nonlinear net's controller, feedback and touch on, on ``_study_controller``'s ``n``
+    steps of the cyclical task with the config's gains."""
     q, dq, ddq = _study_trajectory(s, b, n)
-    ctl = NonlinearController(net, q, dq, ddq, b.dt, True, s.feedback.gains, True)
+    return NonlinearController(net, q, dq, ddq, b.dt, True, s.feedback.gains, True)
+
+
+def _timed_loop(b: Body, ctl: AffineController | NonlinearController,
+                n: int) -> tuple[float, Trial]:
+    """The compiled closed loop of a fresh controller: per-step microseconds and the trial."""
+    run = run_affine if isinstance(ctl, AffineController) else run_nonlinear
     t0 = time.perf_counter()
-    trial = run_nonlinear(b, ctl, n, what="benchmark")
+    trial = run(b, ctl, n, what="benchmark")
     return (time.perf_counter() - t0) / n * 1e6, trial
 
 
@@ -259,33 +265,37 @@ def bench_map(s: Settings, case: str = "floor", activation: str = "tanh", n_step
               repeats: int = 7, single: bool = True) -> dict:
     """The nonlinear map's closed-loop step against the affine one, per step in microseconds.
 
-    A: the study's affine closed loop (``run_affine``, ``_closed_loop``: feedback and touch).
-    B: the compiled closed loop of a nonlinear net (``run_nonlinear``) of the best
-    configuration's structure, ``multi`` with touch, its hidden sizes and ``activation`` from
-    ``ann.of(activation)``, fixed random weights (``_bench_net``), feedback gains from the
-    config, the same desired trajectory and steps. Both are warmed up (numba's compile or
-    cache load) before any timing; then each repeat times A then B, B then A the next (and,
-    with ``single``, the ``single`` net C after B). ``ratio`` is the median of the repeats'
-    B/A, ``affine_step_us`` and ``nonlinear_step_us`` the sides' medians; ``mj_step_us`` the
-    bare step on A's controls (``_bare_step_us``, the floor), ``mj_step_nonlinear_us`` on
-    B's (the two nets' controls are not the same, nor need their contacts cost the same).
-    Every repeat must give each side's warm-up trial bit for bit (the same work), or this
-    raises."""
+    A: the study's affine closed loop (``run_affine`` with ``_study_controller``'s shape, as
+    ``_closed_loop``: feedback and touch). B: the compiled closed loop of a nonlinear net
+    (``run_nonlinear``) of the best configuration's structure, ``multi`` with touch, its
+    hidden sizes and ``activation`` from ``ann.of(activation)``, fixed random weights
+    (``_bench_net``), feedback gains from the config, the same desired trajectory and steps.
+    Every controller is built first, then both loops are warmed up (numba's compile or cache
+    load); then each repeat times A then B, B then A the next (and, with ``single``, the
+    ``single`` net C after B). ``ratio`` is the median of the repeats' B/A (``ratios``),
+    ``affine_step_us`` and ``nonlinear_step_us`` the sides' medians; ``mj_step_us`` the bare
+    step on A's controls (``_bare_step_us``, the floor), ``mj_step_nonlinear_us`` on B's (the
+    two maps' controls differ, and so may their contacts' cost). Every repeat must give each
+    side's warm-up trial bit for bit (the same work), or this raises."""
     b = load_case(s, case)
     W = _bench_map(b.layout)
     a = s.ann.of(activation)
     nets = {"nonlinear": _bench_net(s, b, n_steps, activation, "multi")}
     if single:
         nets["single"] = _bench_net(s, b, n_steps, activation, "single")
-    sides = {"affine": lambda: _closed_loop(s, b, n_steps, W)}
-    sides.update({k: (lambda net=net: _nonlinear_loop(s, b, n_steps, net))
-                  for k, net in nets.items()})
-    first = {k: run()[1] for k, run in sides.items()}  # warm-up, and the trials to repeat
-    times: dict[str, list[float]] = {k: [] for k in sides}
+    make = {"affine": lambda: _study_controller(s, b, n_steps, W)}
+    make.update({k: (lambda net=net: _nonlinear_controller(s, b, n_steps, net))
+                 for k, net in nets.items()})
+    # Every controller is built before the first timed loop: the affine one's feed-forward
+    # (one matrix product) leaves OpenBLAS's threads spinning after it, which on a busy host
+    # slowed the loop timed right after by a quarter.
+    ctls = {k: [new() for _ in range(repeats + 1)] for k, new in make.items()}
+    first = {k: _timed_loop(b, c[0], n_steps)[1] for k, c in ctls.items()}  # the warm-up
+    times: dict[str, list[float]] = {k: [] for k in ctls}
     bare: dict[str, list[float]] = {"affine": [], "nonlinear": []}
     for r in range(repeats):
-        for k in list(sides) if r % 2 == 0 else list(reversed(sides)):
-            us, trial = sides[k]()
+        for k in list(ctls) if r % 2 == 0 else list(reversed(ctls)):
+            us, trial = _timed_loop(b, ctls[k][r + 1], n_steps)
             if not np.array_equal(trial.q, first[k].q):
                 raise RuntimeError(f"the {k} closed loop gave another trial on repeat {r}")
             times[k].append(us)
@@ -293,17 +303,15 @@ def bench_map(s: Settings, case: str = "floor", activation: str = "tanh", n_step
             bare[k].append(_bare_step_us(b, first[k].act))
     med = {k: float(np.median(v)) for k, v in times.items()}
 
-    def ratio(k: str) -> float:
-        return float(np.median([x / y for x, y in zip(times[k], times["affine"], strict=True)]))
+    def ratios(k: str) -> list[float]:
+        return [x / y for x, y in zip(times[k], times["affine"], strict=True)]
 
     out: dict = {"case": case, "activation": activation, "structure": "multi",
                  "hidden_single": a.hidden_single, "hidden_multi": a.hidden_multi,
                  "n_steps": n_steps, "repeats": repeats,
                  "steps": {k: len(first[k].act) for k in ("affine", "nonlinear")},
                  "affine_step_us": med["affine"], "nonlinear_step_us": med["nonlinear"],
-                 "ratio": ratio("nonlinear"),
-                 "ratios": [x / y for x, y in zip(times["nonlinear"], times["affine"],
-                                                  strict=True)],
+                 "ratio": float(np.median(ratios("nonlinear"))), "ratios": ratios("nonlinear"),
                  "mj_step_us": float(np.median(bare["affine"])),
                  "mj_step_nonlinear_us": float(np.median(bare["nonlinear"])),
                  "target_ratio": MAP_TARGET_RATIO}
@@ -312,7 +320,8 @@ def bench_map(s: Settings, case: str = "floor", activation: str = "tanh", n_step
     out["nonlinear_over_floor"] = out["nonlinear_step_us"] / out["mj_step_nonlinear_us"]
     if single:
         out["single"] = {"hidden": a.hidden_single, "steps": len(first["single"].act),
-                         "nonlinear_step_us": med["single"], "ratio": ratio("single")}
+                         "nonlinear_step_us": med["single"],
+                         "ratio": float(np.median(ratios("single")))}
     return out
 
 
