@@ -97,14 +97,23 @@ class NetWeights:
 @njit(cache=True, nogil=True)
 def net_forward(x, out, hidden, w1, b1, w2, b2, inputs, outputs, inv_scale,
                 act):  # pragma: no cover - compiled
-    """The net on one raw input vector ``x`` into ``out`` (``hidden``: scratch of H)."""
+    """The net on one raw input vector ``x`` into ``out`` (``hidden``: scratch of H).
+
+    Each hidden unit's sum runs over the group's inputs in order, from 0.0, then adds its
+    bias; the loop takes the inputs outside and the hidden units inside (each input scaled
+    once, a contiguous row of ``w1`` per input) so the units' independent sums go side by
+    side, each still in its own order: the same bits as one unit at a time."""
+    n_hidden = w1.shape[2]
     for g in range(w1.shape[0]):
-        for h in range(w1.shape[2]):
-            acc = 0.0
-            for i in range(w1.shape[1]):
-                c = inputs[g, i]
-                acc += (x[c] * inv_scale[c]) * w1[g, i, h]
-            a = acc + b1[g, h]
+        for h in range(n_hidden):
+            hidden[h] = 0.0
+        for i in range(w1.shape[1]):
+            c = inputs[g, i]
+            xs = x[c] * inv_scale[c]
+            for h in range(n_hidden):
+                hidden[h] += xs * w1[g, i, h]
+        for h in range(n_hidden):
+            a = hidden[h] + b1[g, h]
             if act == 1:
                 a = math.tanh(a)
             elif act == 2:
