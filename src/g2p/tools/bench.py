@@ -275,8 +275,10 @@ def bench_map(s: Settings, case: str = "floor", activation: str = "tanh", n_step
     ``single`` net C after B). ``ratio`` is the median of the repeats' B/A (``ratios``),
     ``affine_step_us`` and ``nonlinear_step_us`` the sides' medians; ``mj_step_us`` the bare
     step on A's controls (``_bare_step_us``, the floor), ``mj_step_nonlinear_us`` on B's (the
-    two maps' controls differ, and so may their contacts' cost). Every repeat must give each
-    side's warm-up trial bit for bit (the same work), or this raises."""
+    two maps' controls differ, and so may their contacts' cost); ``ratio_over_floor`` is
+    B/A with each side read over its own bare step (the physics priced out: the controllers'
+    and loops' share). Every repeat must give each side's warm-up trial bit for bit (the same
+    work), or this raises."""
     b = load_case(s, case)
     W = _bench_map(b.layout)
     a = s.ann.of(activation)
@@ -318,6 +320,7 @@ def bench_map(s: Settings, case: str = "floor", activation: str = "tanh", n_step
     out["meets_target"] = bool(out["ratio"] <= MAP_TARGET_RATIO)
     out["affine_over_floor"] = out["affine_step_us"] / out["mj_step_us"]
     out["nonlinear_over_floor"] = out["nonlinear_step_us"] / out["mj_step_nonlinear_us"]
+    out["ratio_over_floor"] = out["nonlinear_over_floor"] / out["affine_over_floor"]
     if single:
         out["single"] = {"hidden": a.hidden_single, "steps": len(first["single"].act),
                          "nonlinear_step_us": med["single"],
@@ -332,7 +335,8 @@ def map_line(res: dict) -> str:
             f"nonlinear {res['nonlinear_step_us']:.1f} us a step, affine "
             f"{res['affine_step_us']:.1f} us, ratio {res['ratio']:.3f} (target "
             f"{res['target_ratio']}: {verdict}); bare mj_step {res['mj_step_us']:.1f} us "
-            f"({res['mj_step_nonlinear_us']:.1f} on the nonlinear controls)")
+            f"({res['mj_step_nonlinear_us']:.1f} on the nonlinear controls; ratio over "
+            f"each one's bare step {res['ratio_over_floor']:.3f})")
     if "single" in res:
         line += (f"; single (hidden {res['single']['hidden']}): "
                  f"{res['single']['nonlinear_step_us']:.1f} us, ratio "
