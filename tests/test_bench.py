@@ -62,6 +62,8 @@ def test_map_bench_times_both_loops_on_the_same_steps(settings):
     assert min(res["ratios"]) <= res["ratio"] <= max(res["ratios"])
     assert all(res[k] > 0 for k in ("affine_step_us", "nonlinear_step_us", "mj_step_us",
                                     "mj_step_nonlinear_us"))
+    assert set(res["min_us"]) == {"affine", "nonlinear", "single"}
+    assert res["ratio_of_minima"] == res["min_us"]["nonlinear"] / res["min_us"]["affine"] > 0
     assert res["ratio_over_floor"] == pytest.approx(
         res["nonlinear_over_floor"] / res["affine_over_floor"])
     assert res["target_ratio"] == bench.MAP_TARGET_RATIO

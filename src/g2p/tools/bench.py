@@ -275,10 +275,11 @@ def bench_map(s: Settings, case: str = "floor", activation: str = "tanh", n_step
     ``single`` net C after B). ``ratio`` is the median of the repeats' B/A (``ratios``),
     ``affine_step_us`` and ``nonlinear_step_us`` the sides' medians; ``mj_step_us`` the bare
     step on A's controls (``_bare_step_us``, the floor), ``mj_step_nonlinear_us`` on B's (the
-    two maps' controls differ, and so may their contacts' cost); ``ratio_over_floor`` is
-    B/A with each side read over its own bare step (the physics priced out: the controllers'
-    and loops' share). Every repeat must give each side's warm-up trial bit for bit (the same
-    work), or this raises."""
+    two maps' controls differ, and so may their contacts' cost); ``min_us`` each side's
+    fastest repeat and ``ratio_of_minima`` their ratio (what a busy host's preemptions
+    disturb least); ``ratio_over_floor`` is B/A with each side read over its own bare step
+    (the physics priced out: the controllers' and loops' share). Every repeat must give each
+    side's warm-up trial bit for bit (the same work), or this raises."""
     b = load_case(s, case)
     W = _bench_map(b.layout)
     a = s.ann.of(activation)
@@ -318,6 +319,8 @@ def bench_map(s: Settings, case: str = "floor", activation: str = "tanh", n_step
                  "mj_step_nonlinear_us": float(np.median(bare["nonlinear"])),
                  "target_ratio": MAP_TARGET_RATIO}
     out["meets_target"] = bool(out["ratio"] <= MAP_TARGET_RATIO)
+    out["min_us"] = {k: float(min(v)) for k, v in times.items()}
+    out["ratio_of_minima"] = out["min_us"]["nonlinear"] / out["min_us"]["affine"]
     out["affine_over_floor"] = out["affine_step_us"] / out["mj_step_us"]
     out["nonlinear_over_floor"] = out["nonlinear_step_us"] / out["mj_step_nonlinear_us"]
     out["ratio_over_floor"] = out["nonlinear_over_floor"] / out["affine_over_floor"]
