@@ -291,7 +291,7 @@ def bench_map(s: Settings, case: str = "floor", activation: str = "tanh", n_step
                  for k, net in nets.items()})
     # Every controller is built before the first timed loop: the affine one's feed-forward
     # (one matrix product) leaves OpenBLAS's threads spinning after it, which on a busy host
-    # slowed the loop timed right after by a quarter.
+    # slowed the loop timed right after by 20-30 %.
     ctls = {k: [new() for _ in range(repeats + 1)] for k, new in make.items()}
     first = {k: _timed_loop(b, c[0], n_steps)[1] for k, c in ctls.items()}  # the warm-up
     times: dict[str, list[float]] = {k: [] for k in ctls}
