@@ -230,12 +230,12 @@ def test_survival_figure_labels_a_nonlinear_map_by_its_full_name(tmp_path):
     """The tanh twin of a configuration is its own curve, named in full, dashed in the colour
     of the linear map's."""
     from g2p.figures import injury_survival_figure
-    from g2p.tables import stack
+    from g2p.stats import stack_runs
 
     lin = _recovery({"multi": [(0, 4), (2, 4), (None, 4)], "single": [(None, 4)] * 3})
     tanh = _recovery({"multi": [(1, 4), (1, 4), (1, 4)]}).with_columns(
         activation=pl.lit("tanh"))
-    surv = injury.survival(stack([lin, tanh.select(*lin.columns[:5], "activation",
+    surv = injury.survival(stack_runs([lin, tanh.select(*lin.columns[:5], "activation",
                                                    *lin.columns[5:])]))
     assert surv.columns.index("activation") == surv.columns.index("ann") + 1
     med = {(r["ann"], r["activation"]): r["median"]

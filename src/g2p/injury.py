@@ -23,7 +23,7 @@ stage's checkpoint), as plain functions over polars frames:
   verdict can be told apart from what further stages on a healthy body do anyway.
 
 Runs are grouped by configuration, and by the map's form too when the tables have it (an
-``activation`` column: a study with nonlinear maps, ``g2p.tables.stack``): every output then
+``activation`` column: a study with nonlinear maps, ``g2p.stats.stack_runs``): every output then
 carries ``activation`` after ``ann``; a study of linear maps only keeps the columns it had.
 
 No simulator, no torch: the job starts fast.
@@ -416,7 +416,7 @@ def healthy_body(stage_backward: pl.DataFrame, backward: pl.DataFrame,
 
 def _same_form(a: pl.DataFrame, b: pl.DataFrame) -> tuple[pl.DataFrame, pl.DataFrame]:
     """Two tables to be joined on their runs, both with ``activation`` when one has it (the
-    other's rows are then linear maps', as ``tables.stack`` fills them)."""
+    other's rows are then linear maps', as ``stats.stack_runs`` fills them)."""
     if ("activation" in a.columns) == ("activation" in b.columns):
         return a, b
     lin = pl.lit("linear", pl.String())
