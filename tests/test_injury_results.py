@@ -14,12 +14,12 @@ from g2p import injury
 from g2p import settings as settings_mod
 from g2p.config import ConfigError, configurations, load
 from g2p.settings import validate
+from g2p.stats import stack_runs as stack
 from g2p.tables import (
     BACKWARD_SCHEMA,
     FORWARD_SCHEMA,
     STAGE_BACKWARD_SCHEMA,
     labelled,
-    stack,
 )
 
 INJURY_FILES = ("config/config.yaml", "config/injury.yaml")
