@@ -1,6 +1,4 @@
 # Pass 4 candidate (docs/design.md): m3-logistic-32-8-b4096
 ann:
   activation: logistic
-  hidden_single: 32
-  hidden_multi: 8
-  batch_size: 4096
+  nonlinear: {hidden_single: 32, hidden_multi: 8, batch_size: 4096, epochs_babble: 25, epochs_refine: 5}
