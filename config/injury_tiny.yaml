@@ -20,6 +20,10 @@ study:
   configurations:
     - {feedback: true, tactile: false, ann: multi}
     - {feedback: true, tactile: false, ann: multi, activation: tanh}
+ceiling:                     # the learnable ceiling's jobs and limits page, on seed 0
+  seeds: [0]
+  hidden_units: 16
+  max_epochs: 10
 audit:
   n_postures: 20
   hold_s: 0.2

@@ -1,7 +1,8 @@
-# Tiny nonlinear preset for tests/test_pipeline.py: the tiny preset with each configuration's
-# map in two forms (linear and tanh) and the learnable ceiling on seed 0, so every stage of the
-# map-form study runs (mixed tables, the form's ANOVA, the ceiling's jobs and limits page) in
-# about a minute. Not a study: its numbers mean nothing. Run with
+# Tiny nonlinear preset: the tiny preset with each configuration's map in two forms (linear
+# and tanh, a small net) and the learnable ceiling on seed 0: every stage of the map-form study
+# (mixed tables, the form's ANOVA, the ceiling's jobs and limits page) in about a minute. Not a
+# study: its numbers mean nothing. tests/test_pipeline.py adds its study to the tiny preset's
+# finished one. Run with
 #   snakemake --cores 2 --configfile config/config.yaml config/tiny.yaml config/nonlinear_tiny.yaml
 results_root: results/nonlinear_tiny
 ann:

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import polars as pl
 import pytest
+import yaml
 
 from g2p.config import configurations, load
 from g2p.io import read_meta
@@ -767,6 +768,17 @@ def test_injury_tiny_end_to_end(injury_run):
     for conf in ("fb1-tac0-multi", "fb1-tac0-multi-tanh"):
         assert summary.count(f"| {conf} |") == 2 * 2 + 2 * 2 + 2 * 2, conf
     assert (inj / "forward_cyclical.png").stat().st_size > 0
+    # the map's form in the ANOVA, and the learnable ceiling on seed 0 only
+    anova = pl.read_parquet(root / "tables" / "anova.parquet")
+    assert "map_tanh_fb1-tac0-multi" in set(anova["comparison"])
+    ceiling = pl.read_parquet(root / "tables" / "ceiling.parquet")
+    assert set(ceiling["seed"]) == {0} and set(ceiling["activation"]) == set(forms)
+    assert (ceiling["epochs"] >= 1).all() and ceiling["rmse_rad"].is_finite().all()
+    assert len(list(root.glob("runs/*/*/*/seed0/ceiling.pt"))) == 2 * n_confs
+    assert not list(root.glob("runs/*/*/*/seed1/ceiling.pt"))
+    limits = pl.read_parquet(root / "tables" / "limits.parquet")
+    assert set(limits["binds"]) <= {"form", "data"} and limits.height > 0
+    assert "Which limit binds" in (root / "limits.md").read_text()
     audit = pl.read_parquet(root / "audit" / "body.parquet")
     cut = audit.filter(pl.col("case") == "cut").row(0, named=True)
     assert cut["injured_leg"] == "rb" and 0 <= cut["injured_leg_static_coverage"] <= 1
@@ -805,36 +817,21 @@ def test_mjcf_finger_runs_every_stage_with_its_own_columns_and_claims(tmp_path):
         "cyclical_tiny_backward_best_vs_worst", "cyclical_tiny_backward_feedback"]
 
 
-# --- the map's form as a factor, with the learnable ceiling (the tiny nonlinear preset) ----------
+# --- the map's form as a factor: a nonlinear configuration beside linear ones ------------------
 
-NONLINEAR_TINY = (*TINY, "config/nonlinear_tiny.yaml")
-
-
-def test_nonlinear_tiny_has_the_form_as_a_factor_and_linear_runs_as_without_it(tiny_ref,
-                                                                              tmp_path):
-    """The tiny preset with a tanh twin of each configuration and the ceiling on seed 0: the
-    tables get the map's form as a column, the ANOVA tests it, the ceiling's jobs run for seed
-    0 only and the limits page names each cell's limit; the linear runs are the tiny preset's,
-    bit for bit (a nonlinear configuration beside them changes none of them)."""
-    work = copy_workflow(tmp_path / "nonlinear")
-    smk(work, *CORES, *NONLINEAR_TINY, timeout=TINY_TIMEOUT)
-    root = Path("results") / "nonlinear_tiny"
-    t = tables(work, root)
-    bwd = t["backward"]
-    assert bwd.columns[:6] == ["curriculum", "task", "feedback", "tactile", "ann", "activation"]
-    # 2 configurations x 2 seeds x 2 cases in each form
-    assert bwd.group_by("activation").len().sort("activation").rows() == [("linear", 8),
-                                                                          ("tanh", 8)]
-    linear = bwd.filter(pl.col("activation") == "linear").drop("activation")
-    assert_frames_equal(linear, tables(tiny_ref, TINY_ROOT)["backward"], "linear runs")
-    assert {"map_tanh_fb0-tac0-multi", "map_tanh_fb1-tac0-multi", "feedback",
-            "feedback_tanh"} == set(t["anova"]["comparison"])
-    ceiling = pl.read_parquet(work / root / "tables" / "ceiling.parquet")
-    assert set(ceiling["seed"]) == {0} and ceiling.height == 4 * 2  # configurations x cases
-    assert (ceiling["epochs"] >= 1).all() and ceiling["rmse_rad"].is_finite().all()
-    runs = work / root / "runs" / "tiny" / "cyclical"
-    assert sorted(p.parent.name for p in runs.glob("*/seed*/ceiling.pt")) == sorted(
-        ["seed0"] * 4)
-    limits = pl.read_parquet(work / root / "tables" / "limits.parquet")
-    assert limits.height == 4 * 2 and set(limits["binds"]) <= {"form", "data"}
-    assert "Which limit binds" in (work / root / "limits.md").read_text()
+def test_nonlinear_twins_beside_a_finished_study_run_only_their_own_jobs(tiny_ref, tmp_path):
+    """The tiny study's configurations with a tanh twin each (``config/nonlinear_tiny.yaml``'s
+    study, into the tiny study's own results root): the dry run schedules the twins' learning
+    and backward jobs and the analysis, never a linear run's (a nonlinear configuration beside
+    them changes none of their inputs, params or code)."""
+    work = copy_run(tiny_ref, tmp_path / "twins")
+    extra = work / "config" / "twins.yaml"
+    twins = yaml.safe_load((work / "config" / "nonlinear_tiny.yaml").read_text())
+    extra.write_text(yaml.safe_dump({"study": twins["study"], "ann": twins["ann"]}))
+    proc = smk(work, "-n", *TINY, "config/twins.yaml")
+    jobs = dry_run_jobs(proc.stdout)
+    run_jobs = {(rule, w.get("configuration")) for rule, w in jobs
+                if rule in ("learn", "backward", "babble", "scaling_babble")}
+    assert run_jobs == {(r, c) for r in ("learn", "backward")
+                        for c in ("fb0-tac0-multi-tanh", "fb1-tac0-multi-tanh")}, run_jobs
+    assert {"forward_table", "backward_table", "anova"} <= {rule for rule, _ in jobs}
