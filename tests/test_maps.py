@@ -233,3 +233,21 @@ def test_replication_keeps_the_forms_apart_and_sets_the_authors_beside_the_linea
     assert tab["n"].to_list() == [3, 3]
     assert tab["authors_deg"].to_list() == [3.0, None]
     assert tab["median_deg"][1] == pytest.approx(0.01 * 180 / math.pi)
+
+
+def test_limits_page_reports_the_best_configurations_and_counts_by_form():
+    from g2p.limits import limits_markdown
+
+    best, twin = Configuration(True, True, "multi"), Configuration(True, True, "multi", "tanh")
+    bwd = stack_runs([_run(c, s, {"air": 0.02 if c.linear else 0.01, "floor": math.nan})
+                      for c in (best, twin) for s in range(3)])
+    ceil = bwd.filter(pl.col("seed") == 0).with_columns(
+        rmse_rad=pl.col("rmse_rad") * 0.5, epochs=pl.lit(3, pl.Int64)).drop(
+        "lsq_rmse_rad", "lsq_rmse_rel")
+    page = limits_markdown(bwd, limits_table(bwd, ceil), [best.name, twin.name],
+                           {"commit": "abc", "ceiling_seeds": [0]})
+    assert "## fb1-tac1-multi: backward RMSE" in page and "## fb1-tac1-multi-tanh:" in page
+    assert f"Worst cell of fb1-tac1-multi: {0.02 * 180 / math.pi:.2f} deg." in page
+    assert "| floor | n/a |" in page  # a case whose every run diverged
+    assert "| linear | form | 1 |" in page and "| tanh | form | 1 |" in page
+    assert "| linear | undetermined | 1 |" in page

@@ -43,7 +43,6 @@ def limits_table(backward: pl.DataFrame, ceiling: pl.DataFrame) -> pl.DataFrame:
     mean backward error of G2P's map, of the least-squares reference and of the ceiling, and
     which limit binds (``binds``). ``backward``: the backward table; ``ceiling``: the ceiling's
     table (``rmse_rad`` per run and case). A diverged reference (NaN) counts as missing."""
-    deg = 180.0 / math.pi
     keys = ["curriculum", "task", "configuration", "seed", "case"]
     ceiling = ceiling.with_columns(configuration=configuration_name(ceiling))
     backward = backward.with_columns(configuration=configuration_name(backward))
@@ -51,13 +50,10 @@ def limits_table(backward: pl.DataFrame, ceiling: pl.DataFrame) -> pl.DataFrame:
         backward.select(*keys, pl.col("rmse_rad").alias("g2p"),
                         pl.col("lsq_rmse_rad").alias("lsq")), on=keys, how="inner")
 
-    def mean(col: str) -> pl.Expr:
-        x = pl.col(col).filter(pl.col(col).is_finite())
-        return (x.mean() * deg).fill_null(math.nan).alias(f"{col}_deg")
-
     cells = ["task", "curriculum", "configuration", "case"]
-    out = joined.group_by(cells).agg(pl.len().cast(pl.Int64).alias("n"), mean("g2p"),
-                                     mean("lsq"), mean("ceiling"))
+    out = joined.group_by(cells).agg(pl.len().cast(pl.Int64).alias("n"),
+                                     *(_mean_deg(c).alias(f"{c}_deg")
+                                       for c in ("g2p", "lsq", "ceiling")))
     out = out.with_columns(pl.struct("lsq_deg", "ceiling_deg").map_elements(
         lambda r: binds(r["lsq_deg"], r["ceiling_deg"]), return_dtype=pl.String).alias("binds"))
     return (out.select(list(LIMITS_SCHEMA)).cast(LIMITS_SCHEMA)
@@ -70,12 +66,17 @@ def _fmt(x: float) -> str:
     return "n/a" if not math.isfinite(x) else f"{x:.2f}"
 
 
+def _mean_deg(col: str) -> pl.Expr:
+    """The mean of a column's finite values, in degrees (NaN: none finite)."""
+    x = pl.col(col).filter(pl.col(col).is_finite())
+    return (x.mean() * 180.0 / math.pi).fill_null(math.nan)
+
+
 def limits_markdown(backward: pl.DataFrame, limits: pl.DataFrame, best: list[str],
                     meta: dict) -> str:
     """``limits.md``: per task, curriculum and case, each best configuration's mean backward
     error over every seed beside its references', then which limit binds cell by cell
     (``limits_table``), counted over every configuration."""
-    deg = 180.0 / math.pi
     bwd = backward.with_columns(configuration=configuration_name(backward))
     lines = ["# Which limit binds: the map's form or the data", "",
              "Two references per cell, on the same rows as G2P's final map: the least-squares "
@@ -94,28 +95,27 @@ def limits_markdown(backward: pl.DataFrame, limits: pl.DataFrame, best: list[str
                   "G2P / lsq / ceiling (ceiling seeds) | binds |",
                   "| --- | --- | --- | --- | --- | --- | --- | --- |"]
         cells = sel.group_by("task", "curriculum", "case").agg(
-            (pl.col("rmse_rad").filter(pl.col("rmse_rad").is_finite()).mean() * deg)
-            .alias("g2p"),
-            (pl.col("lsq_rmse_rad").filter(pl.col("lsq_rmse_rad").is_finite()).mean() * deg)
-            .alias("lsq"), pl.len().alias("n"))
+            _mean_deg("rmse_rad").alias("g2p"), _mean_deg("lsq_rmse_rad").alias("lsq"),
+            pl.len().alias("n"))
         lim = {(r["task"], r["curriculum"], r["case"]): r
                for r in limits.filter(pl.col("configuration") == conf).iter_rows(named=True)}
-        worst = -math.inf
         rows = sorted(cells.iter_rows(named=True), key=lambda r: (
             r["task"], r["curriculum"], order_of(r["case"])))
         for r in rows:
             lr = lim.get((r["task"], r["curriculum"], r["case"]))
             refs = ("n/a" if lr is None else
                     f"{_fmt(lr['g2p_deg'])} / {_fmt(lr['lsq_deg'])} / {_fmt(lr['ceiling_deg'])}")
-            worst = max(worst, math.nan if r["g2p"] is None else r["g2p"])
             lines.append(f"| {r['task']} | {r['curriculum']} | {r['case']} | {_fmt(r['g2p'])} "
                          f"| {_fmt(r['lsq'])} | {r['n']} | {refs} | "
                          f"{'n/a' if lr is None else lr['binds']} |")
-        lines += ["", f"Worst cell of {conf}: {_fmt(worst)} deg.", ""]
-    counts = limits.group_by("binds").agg(pl.len().alias("n")).sort("binds")
-    lines += ["## Every configuration's cells", "",
-              "| binds | cells |", "| --- | --- |"]
-    lines += [f"| {r['binds']} | {r['n']} |" for r in counts.iter_rows(named=True)]
+        finite = [r["g2p"] for r in rows if math.isfinite(r["g2p"])]
+        lines += ["", f"Worst cell of {conf}: {_fmt(max(finite, default=math.nan))} deg.", ""]
+    form = pl.col("configuration").str.extract(r"-(tanh|logistic)$").fill_null("linear")
+    counts = limits.group_by(form.alias("form"), "binds").agg(pl.len().alias("n")).sort(
+        "form", "binds")
+    lines += ["## Every configuration's cells, by the map's form", "",
+              "| map | binds | cells |", "| --- | --- | --- |"]
+    lines += [f"| {r['form']} | {r['binds']} | {r['n']} |" for r in counts.iter_rows(named=True)]
     lines += ["", "Per cell: `tables/limits.parquet`; per run and case: "
               "`tables/ceiling.parquet`.", ""]
     return "\n".join(lines)
