@@ -6,8 +6,9 @@ cell says its seeds):
 
 Per task, curriculum and case, for one configuration in both map forms: the mean backward
 error (deg) over every finished seed of the linear map and of the tanh map, each beside its
-least-squares reference, and on the ceiling's seeds the learnable ceiling of the linear map's
-rows and of the tanh map's.
+least-squares reference, the one-way ANOVA's p of the map's form (the results root's
+tables/anova.parquet, where it exists), and on the ceiling's seeds the learnable ceiling of
+the linear map's rows and of the tanh map's.
 """
 
 from __future__ import annotations
@@ -43,8 +44,13 @@ def mean_deg(df: pl.DataFrame, col: str) -> pl.Expr:
 def table(root: Path, conf: str) -> list[str]:
     bwd, ceil = runs(root, "backward.parquet"), runs(root, "ceiling_backward.parquet")
     keys = ["task", "curriculum", "case"]
-    out = ["| task, curriculum | case | linear (lsq) | tanh (lsq) | seeds | ceiling of the "
-           "linear / tanh rows | ceiling seeds |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    anova_path = root / "tables" / "anova.parquet"
+    anova = (pl.read_parquet(anova_path).filter(
+        (pl.col("metric") == "backward") & (pl.col("comparison") == f"map_tanh_{conf}"))
+        if anova_path.is_file() else pl.DataFrame())
+    out = ["| task, curriculum | case | linear (lsq) | tanh (lsq) | seeds | p (form) | ceiling of "
+           "the linear / tanh rows | ceiling seeds |",
+           "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     forms = {f: bwd.filter(pl.col("configuration") == n).group_by(keys).agg(
         mean_deg(bwd, "rmse_rad"), mean_deg(bwd, "lsq_rmse_rad"), pl.len().alias("n"))
         for f, n in (("linear", conf), ("tanh", f"{conf}-tanh"))}
@@ -64,6 +70,10 @@ def table(root: Path, conf: str) -> list[str]:
 
     cells = sorted({tuple(k) for k in bwd.select(keys).unique().rows()},
                    key=lambda k: (k[0], k[1], CASES.index(k[2]) if k[2] in CASES else 9))
+    def p_form(k: tuple) -> str:
+        p = get(anova, k, "p")
+        return "n/a" if not math.isfinite(p) else f"{p:.2g}"
+
     for k in cells:
         n = [get(forms[x], k, "n") for x in ("linear", "tanh")]
         nc = [get(cf[x], k, "n") for x in ("linear", "tanh")]
@@ -72,7 +82,8 @@ def table(root: Path, conf: str) -> list[str]:
             f"({f(get(forms['linear'], k, 'lsq_rmse_rad'))}) | "
             f"{f(get(forms['tanh'], k, 'rmse_rad'))} ({f(get(forms['tanh'], k, 'lsq_rmse_rad'))})"
             f" | {'/'.join('0' if not math.isfinite(x) else str(int(x)) for x in n)} | "
-            f"{f(get(cf['linear'], k, 'rmse_rad'))} / {f(get(cf['tanh'], k, 'rmse_rad'))} | "
+            f"{p_form(k)} | {f(get(cf['linear'], k, 'rmse_rad'))} / "
+            f"{f(get(cf['tanh'], k, 'rmse_rad'))} | "
             f"{'/'.join('0' if not math.isfinite(x) else str(int(x)) for x in nc)} |")
     return out
 
