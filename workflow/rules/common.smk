@@ -47,10 +47,6 @@ SEEDS_PER_JOB = config["jobs"]["seeds_per_job"]
 SEED_CHUNKS = seed_chunks(SEEDS, SEEDS_PER_JOB)
 CURRICULA = config["study"]["curricula"]
 TASKS = config["study"]["tasks"]
-CONFIGURATIONS = [c.name for c in g2pcfg.configurations(config)]
-# The map forms of the study's configurations (linear: the paper's affine map; a nonlinear
-# map has no affine export, so its backward test runs the net of its checkpoint, model.pt).
-MAP_FORMS = list(dict.fromkeys(c.activation for c in g2pcfg.configurations(config)))
 CASES = sorted({c for cur in CURRICULA for c in config["curricula"][cur]})
 # The cases the study runs, in the config's order (and the scaling case): what a job sees of
 # `cases:`, so that a case outside the study (the default config's injured bodies, run by
@@ -60,6 +56,10 @@ STUDY_CASES = [c for c in config["cases"] if c in {*CASES, config["learn"]["scal
 # senses touch. The quadruped has 4 and does; a body of one limb or without touch sensors has
 # the paper's comparisons it can have, the others reported as untested on it.
 _SETTINGS = g2p_settings.from_config(config)
+CONFIGURATIONS = [c.name for c in _SETTINGS.study.configurations]
+# The map forms of the study's configurations (linear: the paper's affine map; a nonlinear
+# map has no affine export, so its backward test runs the net of its checkpoint, model.pt).
+MAP_FORMS = list(dict.fromkeys(c.activation for c in _SETTINGS.study.configurations))
 _LAYOUT = g2p_body.body_layout(_SETTINGS.body)
 # With more than one map form, the statistics compare the forms too (g2p.stats.map_comparisons).
 BODY_FACTS = {

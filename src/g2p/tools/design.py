@@ -26,11 +26,15 @@ import math
 import multiprocessing
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import polars as pl
 
 from g2p import settings
 from g2p.config import Configuration
+
+if TYPE_CHECKING:
+    from g2p.learn import CurriculumResult
 
 #: Audit thresholds of the body (docs/body.md), unchanged for the paper's task box.
 MIN_STATIC_COVERAGE = 0.5
@@ -38,32 +42,10 @@ MIN_STAND_HEIGHT_M = 0.25
 DEG = 180.0 / math.pi
 
 
-def screen_candidate(paths: tuple[str, ...], seed: int) -> dict:
-    """Audit every case and learn one curriculum (best configuration) for one candidate."""
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    import torch
-
-    from g2p import audit
-    from g2p.body import load_case
-    from g2p.learn import run_curriculum
-
-    torch.set_num_threads(1)
-    s = settings.load(*paths)
-    out: dict = {"candidate": Path(paths[-1]).stem, "seed": seed, "audit": {}}
-    for case in s.cases:
-        row, _, _ = audit.audit_case(load_case(s, case), s.audit, s.babble, s.task.cyclical,
-                                     s.body.torso.half_size[2], s.audit.seed)
-        out["audit"][case] = {k: round(v, 3) for k, v in row.as_dict().items() if k != "case"}
-    conf = Configuration(feedback=True, tactile=True, ann="multi")
-    r = run_curriculum(s, "E2H", "cyclical", conf, seed)
-    out["g2p_deg"] = {a.case: round(a.rmse_rad * DEG, 2) for a in r.backward}
-    out["lsq_deg"] = {a.case: round(a.rmse_rad * DEG, 2) for a in r.reference}
-    out["eligible"] = audit_passes(out["audit"])
-    return out
-
-
-def map_run(paths: tuple[str, ...], task: str, seed: int) -> dict:
-    """One design run of a map candidate: the best configuration, E2H, ``task``, ``seed``."""
+def _learn_best(paths: tuple[str, ...], task: str, seed: int
+                ) -> tuple[settings.Settings, CurriculumResult]:
+    """Settings of a candidate's config files, and the best configuration's E2H run on
+    ``task`` (its map's form: ``ann.activation``), one torch thread as a study job has."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     import torch
 
@@ -72,7 +54,29 @@ def map_run(paths: tuple[str, ...], task: str, seed: int) -> dict:
     torch.set_num_threads(1)
     s = settings.load(*paths)
     conf = Configuration(feedback=True, tactile=True, ann="multi", activation=s.ann.activation)
-    r = run_curriculum(s, "E2H", task, conf, seed)
+    return s, run_curriculum(s, "E2H", task, conf, seed)
+
+
+def screen_candidate(paths: tuple[str, ...], seed: int) -> dict:
+    """Audit every case and learn one curriculum (best configuration) for one candidate."""
+    from g2p import audit
+    from g2p.body import load_case
+
+    s, r = _learn_best(paths, "cyclical", seed)
+    out: dict = {"candidate": Path(paths[-1]).stem, "seed": seed, "audit": {}}
+    for case in s.cases:
+        row, _, _ = audit.audit_case(load_case(s, case), s.audit, s.babble, s.task.cyclical,
+                                     s.body.torso.half_size[2], s.audit.seed)
+        out["audit"][case] = {k: round(v, 3) for k, v in row.as_dict().items() if k != "case"}
+    out["g2p_deg"] = {a.case: round(a.rmse_rad * DEG, 2) for a in r.backward}
+    out["lsq_deg"] = {a.case: round(a.rmse_rad * DEG, 2) for a in r.reference}
+    out["eligible"] = audit_passes(out["audit"])
+    return out
+
+
+def map_run(paths: tuple[str, ...], task: str, seed: int) -> dict:
+    """One design run of a map candidate: the best configuration, E2H, ``task``, ``seed``."""
+    _, r = _learn_best(paths, task, seed)
     return {"candidate": Path(paths[-1]).stem, "task": task, "seed": seed,
             "g2p_deg": {a.case: round(a.rmse_rad * DEG, 3) for a in r.backward},
             "lsq_deg": {a.case: round(a.rmse_rad * DEG, 3) for a in r.reference},
