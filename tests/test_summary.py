@@ -177,3 +177,62 @@ def test_summary_missing_meta_and_empty_tables() -> None:
     )
     assert "unknown" in text
     assert "not tested" in text
+
+
+def _two_forms(tanh_best_deg: float) -> tuple[pl.DataFrame, pl.DataFrame]:
+    """The synthetic study in both map forms: the tanh map's best configuration at
+    ``tanh_best_deg``, every other tanh configuration as its linear twin."""
+    forward, backward = make_tables(best_deg=3.0)
+    best = pl.col("feedback") & pl.col("tactile") & (pl.col("ann") == "multi")
+
+    def tanh(df: pl.DataFrame) -> pl.DataFrame:
+        shift = pl.when(best).then(pl.lit(tanh_best_deg / 3.0)).otherwise(pl.lit(1.0))
+        return df.with_columns(pl.col("rmse_rad") * shift, activation=pl.lit("tanh"))
+
+    def both(df: pl.DataFrame) -> pl.DataFrame:
+        return pl.concat([df.with_columns(activation=pl.lit("linear")), tanh(df)],
+                         how="diagonal_relaxed")
+
+    return both(forward), both(backward)
+
+
+def test_summary_of_two_map_forms_has_each_forms_claims_and_the_forms_factor() -> None:
+    from g2p.stats import COMPARISONS, map_comparisons
+
+    forward, backward = _two_forms(tanh_best_deg=2.0)
+    comps = map_comparisons(COMPARISONS, ["linear", "tanh"])
+    text = summary_markdown(forward, backward, anova_table(forward, backward, comps), META,
+                            None, comps)
+    assert "4 configurations" not in text and "16 configurations with backward" in text
+    # each form's headline: the tanh map's best is at 2 deg, the linear's at 3
+    assert "## Headline, linear map:" in text and "## Headline, tanh map:" in text
+    tanh_part = text.split("## Headline, tanh map:")[1].split("## The paper's claims")[0]
+    assert "| air | best | 2.0" in tanh_part and "| air | best | 3.0" not in tanh_part
+    # each claim once per form
+    for number in (1, 4):
+        assert sum(ln.startswith(f"**Claim {number}, linear map ")
+                   for ln in text.splitlines()) == 1
+        assert sum(ln.startswith(f"**Claim {number}, tanh map ") for ln in text.splitlines()) == 1
+    # the form as a factor: lower for tanh in every case of the best configuration, nowhere
+    # else (the other configurations' tanh rows equal their linear ones)
+    section = text.split("## The map's form")[1]
+    (best,) = [ln for ln in section.splitlines() if "feedback on, tactile on, multi" in ln
+               and ln.startswith("**")]
+    assert "tanh map lower in 8 of 8 cases, linear map lower in 0**" in best
+    (worst,) = [ln for ln in section.splitlines()
+                if ln.startswith("**feedback off, tactile off, single ANN")]
+    assert "lower in 0 of 8 cases, linear map lower in 0**" in worst
+    # a tanh map worse than the linear one is counted as such
+    forward, backward = _two_forms(tanh_best_deg=4.0)
+    text = summary_markdown(forward, backward, anova_table(forward, backward, comps), META,
+                            None, comps)
+    section = text.split("## The map's form")[1]
+    (best,) = [ln for ln in section.splitlines() if "feedback on, tactile on, multi" in ln
+               and ln.startswith("**")]
+    assert "tanh map lower in 0 of 8 cases, linear map lower in 8**" in best
+
+
+def test_summary_of_one_form_names_no_form() -> None:
+    text = _summary(*make_tables())
+    assert "## Headline: best vs worst" in text and "map" not in text.split("##")[2][:40]
+    assert "## The map's form" not in text and "tanh" not in text

@@ -86,14 +86,16 @@ HEADLINE_COLUMNS: dict[str, pl.DataType] = {
 
 
 def headline_table(backward: pl.DataFrame,
-                   comparisons: tuple[Comparison, ...] = COMPARISONS) -> pl.DataFrame:
+                   comparisons: tuple[Comparison, ...] = COMPARISONS,
+                   form: str = "linear") -> pl.DataFrame:
     """Backward error of the best and worst configurations per task, curriculum, case.
 
     In degrees (``*_deg``: mean, sd with ddof=1, NaN for one seed, median) and relative to the
     desired swing (``*_rel``), beside the least-squares reference map's error (``lsq_*``) on
-    the same backward test; ``n`` counts the seeds with a finite G2P error.
+    the same backward test; ``n`` counts the seeds with a finite G2P error. ``form``: the
+    map's form whose best and worst configurations these are (``stats.map_comparisons``).
     """
-    comp = comparison_by_name("best_vs_worst", comparisons)
+    comp = comparison_by_name(_form_name("best_vs_worst", form), comparisons)
     parts = level_frames(backward, comp, column="config")
     data = pl.concat(parts).filter(_finite_rmse())
     if data.is_empty():
@@ -153,6 +155,18 @@ def case_holds(row: Mapping[str, object]) -> bool:
     return bool(math.isfinite(p) and p <= ALPHA and mean_a < mean_b)
 
 
+def _form_name(comparison: str, form: str) -> str:
+    """A comparison's name within a map form (``stats.map_comparisons``: linear keeps it)."""
+    return comparison if form == "linear" else f"{comparison}_{form}"
+
+
+def map_forms(comparisons: tuple[Comparison, ...]) -> list[str]:
+    """The map forms the comparisons cover, linear first: ``["linear"]`` for a study of one."""
+    forms = [c.level_a.filters.get("activation", "linear") for c in comparisons
+             if not c.name.startswith("map_")]
+    return ["linear", *(f for f in dict.fromkeys(forms) if f != "linear")]
+
+
 def _meta_lines(meta: Mapping[str, object]) -> list[str]:
     lines = [f"- {label}: `{meta.get(key, 'unknown')}`" for key, label in META_FIELDS]
     known = {key for key, _ in META_FIELDS}
@@ -173,7 +187,7 @@ def _data_line(forward: pl.DataFrame, backward: pl.DataFrame) -> str:
         seed_txt = (
             str(seeds.min()) if seeds.min() == seeds.max() else f"{seeds.min()}-{seeds.max()}"
         )
-    configs = backward.select(keys).unique().height
+    configs = backward.select([k for k in keys if k not in ("curriculum", "task")]).unique().height
     return (
         f"Data: {forward.height} forward rows, {backward.height} backward rows; tasks: {tasks}; "
         f"curricula: {curricula}; {configs} configurations with backward results; seeds per "
@@ -183,16 +197,19 @@ def _data_line(forward: pl.DataFrame, backward: pl.DataFrame) -> str:
 
 def _headline_section(table: pl.DataFrame,
                       authors: Mapping[str, Mapping[str, float]] | None = None,
-                      comparisons: tuple[Comparison, ...] = COMPARISONS) -> list[str]:
+                      comparisons: tuple[Comparison, ...] = COMPARISONS,
+                      form: str | None = None) -> list[str]:
     """Per task and curriculum: best and worst per case, the headline and authors' checks.
 
     ``authors``: the authors' own median backward error (degrees) of the best configuration
     per task and case (their E2H runs on the same task box), or None where they reported none.
+    ``form``: the map's form, named in the titles when the study has more than one.
     """
-    comp = comparison_by_name("best_vs_worst", comparisons)
+    comp = comparison_by_name(_form_name("best_vs_worst", form or "linear"), comparisons)
     authors = authors or {}
+    of = "" if form is None else f", {form} map"
     lines = [
-        "## Headline: best vs worst configuration (backward generalization)",
+        f"## Headline{of}: best vs worst configuration (backward generalization)",
         "",
         f"{comp.description}. Backward RMSE of the frozen final model over all joints, in "
         "degrees (mean ± sd, median) and over the RMS swing of the desired angles (rel: mean "
@@ -207,7 +224,7 @@ def _headline_section(table: pl.DataFrame,
         cases = ordered_cases(group["case"])
         ref = authors.get(task) or {}
         lines += [
-            f"### {task}, {curriculum}",
+            f"### {task}, {curriculum}{of}",
             "",
             "| case | config | deg mean ± sd | deg median | rel mean ± sd | rel median "
             "| lsq deg mean / median | n | authors' median (deg) |",
@@ -256,17 +273,18 @@ def _headline_section(table: pl.DataFrame,
         n_ok = sum(ok for _, _, ok, _, _ in overall)
         top = max(overall, key=lambda o: o[3] if math.isfinite(o[3]) else math.inf)
         lines += [
-            f"**Paper's headline (best configuration below {HEADLINE_DEG:g} deg in every case): "
+            f"**Paper's headline{of} (best configuration below {HEADLINE_DEG:g} deg in every "
+            "case): "
             f"{'yes' if n_ok == len(overall) else 'no'}** — {n_ok} of {len(overall)} task x "
             f"curriculum pairs; max {_fmt(top[3])} deg ({top[0]}, {top[1]}, {top[4]}).",
             "",
         ]
     else:
-        lines += ["**Paper's headline: not tested (no best-configuration data).**", ""]
+        lines += [f"**Paper's headline{of}: not tested (no best-configuration data).**", ""]
     if beat:
         k, n = sum(b[2] for b in beat), sum(b[3] for b in beat)
         lines += [
-            f"**Below the authors' median (best configuration, every case): "
+            f"**Below the authors' median{of} (best configuration, every case): "
             f"{'yes' if k == n else 'no'}** — {k} of {n} cells (task x curriculum x case; "
             "their medians are from E2H runs and are compared with both curricula).",
             "",
@@ -290,12 +308,17 @@ def _case_cell(row: Mapping[str, object]) -> str:
 
 def _claim_section(claim: Claim, anova: pl.DataFrame,
                    comparisons: tuple[Comparison, ...] = COMPARISONS,
-                   untested: Mapping[str, str] | None = None) -> list[str]:
+                   untested: Mapping[str, str] | None = None,
+                   form: str | None = None) -> list[str]:
+    """One claim's verdict and its evidence per case; ``form``: within that map form only,
+    named in the titles (a study of more than one form has a section per form)."""
+    number = f"{claim.number}" if form is None else f"{claim.number}, {form} map"
     why = (untested or {}).get(claim.comparison)
     if why is not None:
-        return [f"### Claim {claim.number}: {claim.title}", "",
-                f"**Claim {claim.number} ({claim.title}): untested on this body ({why})**", ""]
-    comp: Comparison = comparison_by_name(claim.comparison, comparisons)
+        return [f"### Claim {number}: {claim.title}", "",
+                f"**Claim {number} ({claim.title}): untested on this body ({why})**", ""]
+    comp: Comparison = comparison_by_name(_form_name(claim.comparison, form or "linear"),
+                                          comparisons)
     rows = anova.filter(
         (pl.col("comparison") == comp.name) & pl.col("metric").is_in(list(claim.metrics))
     )
@@ -313,12 +336,12 @@ def _claim_section(claim: Claim, anova: pl.DataFrame,
     held = [r for r in records if case_holds(r)]
     held_cases = ", ".join(f"{r['task']}/{r['curriculum']}/{r['metric']}/{r['case']}" for r in held)
     lines = [
-        f"### Claim {claim.number}: {claim.title}",
+        f"### Claim {number}: {claim.title}",
         "",
         f"{comp.description}; a case holds when {comp.level_a.label} has the lower mean error "
         f"and p <= {ALPHA:g}.",
         "",
-        f"**Claim {claim.number} ({claim.title}): {verdict(len(held), len(records))}**"
+        f"**Claim {number} ({claim.title}): {verdict(len(held), len(records))}**"
         + (f" — holds in: {held_cases}" if held else ""),
         "",
     ]
@@ -336,6 +359,38 @@ def _claim_section(claim: Claim, anova: pl.DataFrame,
     return lines
 
 
+def _map_section(anova: pl.DataFrame, comparisons: tuple[Comparison, ...]) -> list[str]:
+    """The map's form as a factor: per configuration, in how many cases the nonlinear map has
+    the significantly lower error and in how many the linear one has (backward and final
+    forward error), with each case's evidence."""
+    comps = [c for c in comparisons if c.name.startswith("map_")]
+    if not comps:
+        return []
+    lines = [f"## The map's form (one-way ANOVA per case, p <= {ALPHA:g})", "",
+             "Each configuration's nonlinear map against its linear map, on the same seeds "
+             "(babbling and targets); backward and final forward error.", ""]
+    for comp in comps:
+        rows = anova.filter((pl.col("comparison") == comp.name)
+                            & pl.col("metric").is_in(["backward", "forward_final"]))
+        records = sorted(rows.iter_rows(named=True), key=lambda r: (
+            r["metric"], r["task"], r["curriculum"], case_sort_key(r["case"])))
+        lower = sum(case_holds(r) for r in records)
+        higher = sum(case_holds({**r, "mean_a": r["mean_b"], "mean_b": r["mean_a"]})
+                     for r in records)
+        conf = comp.description.split("; ", 1)[-1]  # the configuration, in words
+        lines.append(f"**{conf}: {comp.level_a.label} lower in {lower} of "
+                     f"{len(records)} cases, {comp.level_b.label} lower in {higher}**")
+        lines.append("")
+        groups: dict[tuple[str, str, str], list[Mapping[str, object]]] = {}
+        for r in records:
+            groups.setdefault((r["task"], r["curriculum"], r["metric"]), []).append(r)
+        for (task, curriculum, metric), group in groups.items():
+            cells = "; ".join(_case_cell(r) for r in group)
+            lines.append(f"- {task} / {curriculum} / {metric}: {cells}")
+        lines.append("")
+    return lines
+
+
 def summary_markdown(
     forward: pl.DataFrame,
     backward: pl.DataFrame,
@@ -345,7 +400,8 @@ def summary_markdown(
     comparisons: tuple[Comparison, ...] = COMPARISONS,
     untested: Mapping[str, str] | None = None,
 ) -> str:
-    """Text of results/summary.md: run metadata, headline table and checks, claim verdicts.
+    """Text of results/summary.md: run metadata, headline table and checks, claim verdicts;
+    a study of more than one map form has them per form, then the form as a factor.
 
     ``authors``: the authors' median backward errors to compare with (config ``paper``);
     ``comparisons`` and ``untested``: the body's (``stats.body_comparisons``), the
@@ -358,13 +414,22 @@ def summary_markdown(
         "",
         _data_line(forward, backward),
         "",
-        *_headline_section(headline_table(backward, comparisons), authors, comparisons),
-        f"## The paper's claims (one-way ANOVA per case, p <= {ALPHA:g})",
-        "",
-        "Metrics: backward = frozen final model on every case; forward_final = error after "
-        "each case's last refinement. Means in degrees.",
-        "",
     ]
-    for claim in CLAIMS:
-        lines += _claim_section(claim, anova, comparisons, untested)
+    forms = map_forms(comparisons)
+    named = len(forms) > 1
+    for form in forms:
+        lines += _headline_section(headline_table(backward, comparisons, form), authors,
+                                   comparisons, form if named else None)
+    for form in forms:
+        of = f", {form} map" if named else ""
+        lines += [
+            f"## The paper's claims{of} (one-way ANOVA per case, p <= {ALPHA:g})",
+            "",
+            "Metrics: backward = frozen final model on every case; forward_final = error after "
+            "each case's last refinement. Means in degrees.",
+            "",
+        ]
+        for claim in CLAIMS:
+            lines += _claim_section(claim, anova, comparisons, untested, form if named else None)
+    lines += _map_section(anova, comparisons)
     return "\n".join(lines).rstrip() + "\n"
