@@ -222,6 +222,8 @@ def test_summary_of_two_map_forms_has_each_forms_claims_and_the_forms_factor() -
     (worst,) = [ln for ln in section.splitlines()
                 if ln.startswith("**feedback off, tactile off, single ANN")]
     assert "lower in 0 of 8 cases, linear map lower in 0**" in worst
+    # hybrid vs multi draws on a configuration the data lack
+    assert "**feedback on, tactile on, hybrid ANN: not tested (no data)**" in section
     # a tanh map worse than the linear one is counted as such
     forward, backward = _two_forms(tanh_best_deg=4.0)
     text = summary_markdown(forward, backward, anova_table(forward, backward, comps), META,

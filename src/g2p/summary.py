@@ -374,10 +374,13 @@ def _map_section(anova: pl.DataFrame, comparisons: tuple[Comparison, ...]) -> li
                             & pl.col("metric").is_in(["backward", "forward_final"]))
         records = sorted(rows.iter_rows(named=True), key=lambda r: (
             r["metric"], r["task"], r["curriculum"], case_sort_key(r["case"])))
+        conf = comp.description.split("; ", 1)[-1]  # the configuration, in words
+        if not records:
+            lines += [f"**{conf}: not tested (no data)**", ""]
+            continue
         lower = sum(case_holds(r) for r in records)
         higher = sum(case_holds({**r, "mean_a": r["mean_b"], "mean_b": r["mean_a"]})
                      for r in records)
-        conf = comp.description.split("; ", 1)[-1]  # the configuration, in words
         lines.append(f"**{conf}: {comp.level_a.label} lower in {lower} of "
                      f"{len(records)} cases, {comp.level_b.label} lower in {higher}**")
         lines.append("")
