@@ -9,10 +9,13 @@ p <= 0.05; backward and final forward error, 2 curricula x 4 cases, claim (c) ba
 and heavy). Then the map's form per configuration: in how many cases the nonlinear map has
 the significantly lower error, and in how many the linear one has. Every count comes from
 tables/anova.parquet, by the rules results/summary.md states (g2p.summary.case_holds).
+Last, per configuration and task, each form's backward error (deg, mean over 14 seeds per
+cell): the mean over the 2 curricula x 4 cases and the worst cell (tables/backward.parquet).
 """
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
@@ -21,6 +24,7 @@ import polars as pl
 from g2p.summary import CLAIMS, case_holds
 
 TASKS = ("cyclical", "p2p")
+DEG = 180.0 / math.pi
 
 
 def _count(rows: pl.DataFrame, task: str, flip: bool = False) -> tuple[int, int]:
@@ -56,6 +60,25 @@ def table(root: Path, form: str = "tanh") -> list[str]:
             (k, n), (m, _) = _count(rows, task), _count(rows, task, flip=True)
             cells.append(f"{k} / {m} of {n}")
         out.append(f"| {name.removeprefix(prefix)} | " + " | ".join(cells) + " |")
+    out += ["", "| configuration | cyclical: linear mean (worst) | cyclical: "
+            f"{form} mean (worst) | p2p: linear mean (worst) | p2p: {form} mean (worst) |",
+            "| --- | --- | --- | --- | --- |"]
+    bwd = pl.read_parquet(root / "tables" / "backward.parquet").with_columns(
+        configuration=pl.format("fb{}-tac{}-{}", pl.col("feedback").cast(pl.Int8),
+                                pl.col("tactile").cast(pl.Int8), pl.col("ann")))
+    cells = (bwd.filter(pl.col("rmse_rad").is_finite())
+             .group_by("configuration", "activation", "task", "curriculum", "case")
+             .agg((pl.col("rmse_rad").mean() * DEG).alias("deg"))
+             .group_by("configuration", "activation", "task")
+             .agg(pl.col("deg").mean().alias("mean"), pl.col("deg").max().alias("worst")))
+    for conf in sorted(set(cells["configuration"])):
+        row = []
+        for task in TASKS:
+            for act in ("linear", form):
+                r = cells.filter((pl.col("configuration") == conf) & (pl.col("task") == task)
+                                 & (pl.col("activation") == act))
+                row.append(f"{r['mean'][0]:.2f} ({r['worst'][0]:.2f})" if r.height else "n/a")
+        out.append(f"| {conf} | " + " | ".join(row) + " |")
     return out
 
 
