@@ -138,3 +138,24 @@ def test_save_figure_lays_out_once_for_both_formats(monkeypatch, tmp_path: Path)
     assert all(p.stat().st_size > 0 for p in written)
     assert len(calls) == 1, f"laid out {len(calls)} times for {len(FORMATS)} formats"
     assert isinstance(fig.get_layout_engine(), ConstrainedLayoutEngine)  # left as it was
+
+
+def test_titles_name_the_form_and_a_map_comparisons_configuration(tables, tmp_path: Path) -> None:
+    from g2p.stats import COMPARISONS, map_comparisons
+
+    forward, backward, _ = tables
+    both = [pl.concat([t.with_columns(activation=pl.lit("linear")),
+                       t.with_columns(activation=pl.lit("tanh"),
+                                      rmse_rad=pl.col("rmse_rad") * 0.9)])
+            for t in (forward, backward)]
+    comps = {c.name: c for c in map_comparisons(COMPARISONS, ["linear", "tanh"])}
+    anova = anova_table(*both, tuple(comps.values()))
+    fig = backward_figure(both[1], anova, comps["map_tanh_fb1-tac0-single"], "p2p", "E2H",
+                          tmp_path / "m")
+    assert fig.axes[0].get_title() == ("p2p E2H: backward generalization, tanh map vs linear map "
+                                       "(feedback on, tactile off, single ANN)")
+    fig = forward_figure(both[0], comps["feedback_tanh"], "p2p", "E2H", tmp_path / "f")
+    assert fig._suptitle.get_text() == ("p2p E2H: forward learning, feedback on vs feedback off "
+                                        "(tanh map)")
+    fig = backward_figure(both[1], anova, comps["feedback"], "p2p", "E2H", tmp_path / "b")
+    assert fig.axes[0].get_title().endswith("feedback on vs feedback off")

@@ -98,6 +98,16 @@ def save_figure(fig: Figure, path_stem: str | Path) -> list[Path]:
     return written
 
 
+def _versus(comp: Comparison) -> str:
+    """'a vs b' for a figure's title, with what the comparison holds fixed where the levels do
+    not say it: the configuration of a map-form comparison, the form of a nonlinear one's."""
+    pair = f"{comp.level_a.label} vs {comp.level_b.label}"
+    if comp.name.startswith("map_"):
+        return f"{pair} ({comp.description.split('; ', 1)[-1]})"
+    form = comp.level_a.filters.get("activation", "linear")
+    return pair if form == "linear" else f"{pair} ({form} map)"
+
+
 def forward_figure(
     forward: pl.DataFrame,
     comparison: Comparison | str,
@@ -139,7 +149,7 @@ def forward_figure(
     if axes[0].get_legend() is not None:
         axes[0].get_legend().set_title("")
     fig.suptitle(
-        f"{task} {curriculum}: forward learning, {comp.level_a.label} vs {comp.level_b.label}"
+        f"{task} {curriculum}: forward learning, {_versus(comp)}"
     )
     save_figure(fig, path_stem)
     return fig
@@ -192,10 +202,7 @@ def backward_figure(
     ax.set_ylabel(Y_LABEL)
     if ax.get_legend() is not None:
         ax.get_legend().set_title("")
-    ax.set_title(
-        f"{task} {curriculum}: backward generalization, {comp.level_a.label} vs "
-        f"{comp.level_b.label}"
-    )
+    ax.set_title(f"{task} {curriculum}: backward generalization, {_versus(comp)}")
     save_figure(fig, path_stem)
     return fig
 
