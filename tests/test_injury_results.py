@@ -213,7 +213,20 @@ def test_summary_states_both_verdicts(d):
     assert "**Verdict (injury_control)**" in text
     # no seed recovers from the cut within its one refinement: median and bounds past it
     assert "| injury | cyclical | fb1-tac0-multi | 3 | cut | 0/4 | > 1 [> 1, > 1] |" in text
-    assert "| not shown | > 1 [> 1, > 1] |" in text  # beside the TOST verdict
+    # beside the TOST verdict: the cut doubles the error in every seed, wholly above the band
+    assert "| not shown: worse (above the band) | > 1 [> 1, > 1] |" in text
+
+
+def test_equivalence_words_say_which_side_of_the_band():
+    words = injury._equivalence_words
+    assert words({"equivalent": True, "ci_low": 0.95, "ci_high": 1.05}, 0.1) == "equivalent"
+    assert words({"equivalent": False, "ci_low": 0.83, "ci_high": 0.89}, 0.1) == (
+        "not shown: better (below the band)")
+    assert words({"equivalent": False, "ci_low": 1.11, "ci_high": 1.3}, 0.1) == (
+        "not shown: worse (above the band)")
+    # an interval reaching into the band (1 / 1.1 = 0.909) or over both ends shows nothing
+    assert words({"equivalent": False, "ci_low": 0.85, "ci_high": 0.92}, 0.1) == "not shown"
+    assert words({"equivalent": False, "ci_low": 0.8, "ci_high": 1.3}, 0.1) == "not shown"
 
 
 # --- both map forms -----------------------------------------------------------------------------

@@ -470,6 +470,19 @@ def _recovery_verdict(surv: pl.DataFrame, d: InjuryPlan) -> list[str]:
     return out
 
 
+def _equivalence_words(row: Mapping, margin: float) -> str:
+    """The TOST verdict in words; where equivalence is not shown, whether the ratio's 90 %
+    interval lies wholly outside the band: below it the attempts are better than the
+    reference by more than the margin, above it worse (each a one-sided test at 5 %)."""
+    if row["equivalent"]:
+        return "equivalent"
+    if row["ci_high"] < 1 / (1 + margin):
+        return "not shown: better (below the band)"
+    if row["ci_low"] > 1 + margin:
+        return "not shown: worse (above the band)"
+    return "not shown"
+
+
 def summary_markdown(rec_summary: pl.DataFrame, equiv: pl.DataFrame, healthy: pl.DataFrame,
                      surv: pl.DataFrame, d: InjuryPlan, meta: Mapping[str, object]) -> str:
     """The injury study's tables and its two verdicts, as Markdown, from the tables
@@ -518,8 +531,7 @@ def summary_markdown(rec_summary: pl.DataFrame, equiv: pl.DataFrame, healthy: pl
             f"| {r['curriculum']} | {r['task']} | {_config_name(r)} | {r['stage']} | "
             f"{r['case']} | {r['n']} | {_f(r['baseline_mean_deg'])} | {_f(r['mean_deg'])} | "
             f"{_f(r['ratio'], 3)} [{_f(r['ci_low'], 3)}, {_f(r['ci_high'], 3)}] | "
-            f"{_p(r['p_tost'])} | {'equivalent' if r['equivalent'] else 'not shown'} | "
-            f"{med(r)} |")
+            f"{_p(r['p_tost'])} | {_equivalence_words(r, d.margin)} | {med(r)} |")
     inj = equiv.filter(pl.col("curriculum") == d.curriculum)
     lines += ["", f"**Verdict**: equivalence within {pct} shown in {int(inj['equivalent'].sum())}"
               f" of {inj.height} injured cells (configuration x task x injured stage) of "
