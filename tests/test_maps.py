@@ -22,7 +22,10 @@ from g2p.reference import least_squares_affine
 from g2p.stats import (
     COMPARISONS,
     anova_table,
+    body_comparisons,
+    configuration_words,
     final_forward,
+    form_name,
     map_comparisons,
     stack_runs,
 )
@@ -128,6 +131,24 @@ def test_map_comparisons_hold_each_comparison_within_a_form_and_test_the_form():
     assert "map_tanh_fb1-tac1-multi" in names and "map_tanh_fb0-tac0-single" in names
     assert all("activation" in lv.filters for c in comps for lv in (c.level_a, c.level_b))
     assert map_comparisons(COMPARISONS, ["linear"]) == COMPARISONS
+
+
+def test_a_form_comparison_names_and_words_come_from_one_rule_each():
+    """The summary, figures and design tables look comparisons up by ``form_name`` and read a
+    map comparison's configuration off its levels: both must agree with what
+    ``map_comparisons`` built, on the quadruped and on a one-limb body without touch."""
+    one_limb, _ = body_comparisons(1, False)
+    for comparisons in (COMPARISONS, one_limb):
+        comps = map_comparisons(comparisons, ["linear", "tanh"])
+        names = {c.name for c in comps}
+        assert {form_name(c.name, f) for c in comparisons for f in ("linear", "tanh")} <= names
+        for comp in (c for c in comps if c.name.startswith("map_tanh_")):
+            words = configuration_words(comp.level_a)
+            assert words == configuration_words(comp.level_b)
+            assert comp.description.endswith(words)
+    assert configuration_words(comps[-1].level_a) == "feedback off, tactile off, single ANN"
+    assert form_name("feedback", "linear") == "feedback"
+    assert form_name("feedback", "tanh") == "feedback_tanh"
 
 
 def test_the_forms_anova_separates_linear_from_nonlinear_runs():

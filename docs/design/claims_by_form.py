@@ -21,6 +21,7 @@ from pathlib import Path
 
 import polars as pl
 
+from g2p.stats import form_name
 from g2p.summary import CLAIMS, case_holds
 
 TASKS = ("cyclical", "p2p")
@@ -41,7 +42,7 @@ def table(root: Path, form: str = "tanh") -> list[str]:
     for claim in CLAIMS:
         cells = []
         for task in TASKS:
-            for name in (claim.comparison, f"{claim.comparison}_{form}"):
+            for name in (form_name(claim.comparison, "linear"), form_name(claim.comparison, form)):
                 rows = anova.filter((pl.col("comparison") == name)
                                     & pl.col("metric").is_in(list(claim.metrics)))
                 if claim.cases is not None:

@@ -26,6 +26,7 @@ from g2p.stats import (
     RAD_TO_DEG,
     Comparison,
     as_comparison,
+    configuration_words,
     level_frames,
     ordered_cases,
     star_labels,
@@ -103,7 +104,7 @@ def _versus(comp: Comparison) -> str:
     not say it: the configuration of a map-form comparison, the form of a nonlinear one's."""
     pair = f"{comp.level_a.label} vs {comp.level_b.label}"
     if comp.name.startswith("map_"):
-        return f"{pair} ({comp.description.split('; ', 1)[-1]})"
+        return f"{pair} ({configuration_words(comp.level_a)})"
     form = comp.level_a.filters.get("activation", "linear")
     return pair if form == "linear" else f"{pair} ({form} map)"
 

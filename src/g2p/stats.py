@@ -120,7 +120,9 @@ COMPARISONS: tuple[Comparison, ...] = (
 )
 
 
-def _level_words(level: Level) -> str:
+def configuration_words(level: Level) -> str:
+    """The configuration a level selects, in words ("feedback on, tactile off, multi ANN"):
+    what a map-form comparison holds fixed, for its description, title and summary."""
     f = level.filters
     return (f"feedback {'on' if f['feedback'] else 'off'}, tactile "
             f"{'on' if f['tactile'] else 'off'}, {f['ann']} ANN")
@@ -165,10 +167,16 @@ def body_comparisons(n_limbs: int, touch: bool) -> tuple[tuple[Comparison, ...],
             continue
         letter = comp.description.split(" ", 1)[0]
         body = [w for w, on in (("one limb", n_limbs == 1), ("no touch sensors", not touch)) if on]
-        desc = (f"{letter} {a.label} ({_level_words(a)}) vs {b.label} ({_level_words(b)}), as "
-                f"this body ({', '.join(body)}) has them")
+        desc = (f"{letter} {a.label} ({configuration_words(a)}) vs {b.label} "
+                f"({configuration_words(b)}), as this body ({', '.join(body)}) has them")
         out.append(Comparison(comp.name, a, b, desc))
     return tuple(out), untested
+
+
+def form_name(comparison: str, form: str) -> str:
+    """A comparison's name within a map form: ``<name>_<form>``; the linear map keeps the name
+    (so a study of one form reads as before)."""
+    return comparison if form == "linear" else f"{comparison}_{form}"
 
 
 def map_comparisons(comparisons: tuple[Comparison, ...], forms: Sequence[str]
@@ -189,7 +197,7 @@ def map_comparisons(comparisons: tuple[Comparison, ...], forms: Sequence[str]
 
     for form in forms:
         for comp in comparisons:
-            name = comp.name if form == "linear" else f"{comp.name}_{form}"
+            name = form_name(comp.name, form)
             desc = comp.description + ("" if form == "linear" else f"; {form} map")
             out.append(Comparison(name, within(comp.level_a, form), within(comp.level_b, form),
                                   desc))
@@ -203,7 +211,7 @@ def map_comparisons(comparisons: tuple[Comparison, ...], forms: Sequence[str]
             out.append(Comparison(
                 f"map_{form}_{label}", Level(f"{form} map", {**f, "activation": form}),
                 Level("linear map", {**f, "activation": "linear"}),
-                f"(map) {form} vs linear map; {_level_words(Level('', f))}"))
+                f"(map) {form} vs linear map; {configuration_words(Level('', f))}"))
     return tuple(out)
 
 

@@ -20,6 +20,8 @@ from g2p.stats import (
     case_sort_key,
     comparison_by_name,
     config_cols,
+    configuration_words,
+    form_name,
     level_frames,
     ordered_cases,
 )
@@ -95,7 +97,7 @@ def headline_table(backward: pl.DataFrame,
     the same backward test; ``n`` counts the seeds with a finite G2P error. ``form``: the
     map's form whose best and worst configurations these are (``stats.map_comparisons``).
     """
-    comp = comparison_by_name(_form_name("best_vs_worst", form), comparisons)
+    comp = comparison_by_name(form_name("best_vs_worst", form), comparisons)
     parts = level_frames(backward, comp, column="config")
     data = pl.concat(parts).filter(_finite_rmse())
     if data.is_empty():
@@ -155,11 +157,6 @@ def case_holds(row: Mapping[str, object]) -> bool:
     return bool(math.isfinite(p) and p <= ALPHA and mean_a < mean_b)
 
 
-def _form_name(comparison: str, form: str) -> str:
-    """A comparison's name within a map form (``stats.map_comparisons``: linear keeps it)."""
-    return comparison if form == "linear" else f"{comparison}_{form}"
-
-
 def map_forms(comparisons: tuple[Comparison, ...]) -> list[str]:
     """The map forms the comparisons cover, linear first: ``["linear"]`` for a study of one."""
     forms = [c.level_a.filters.get("activation", "linear") for c in comparisons
@@ -205,7 +202,7 @@ def _headline_section(table: pl.DataFrame,
     per task and case (their E2H runs on the same task box), or None where they reported none.
     ``form``: the map's form, named in the titles when the study has more than one.
     """
-    comp = comparison_by_name(_form_name("best_vs_worst", form or "linear"), comparisons)
+    comp = comparison_by_name(form_name("best_vs_worst", form or "linear"), comparisons)
     authors = authors or {}
     of = "" if form is None else f", {form} map"
     lines = [
@@ -317,7 +314,7 @@ def _claim_section(claim: Claim, anova: pl.DataFrame,
     if why is not None:
         return [f"### Claim {number}: {claim.title}", "",
                 f"**Claim {number} ({claim.title}): untested on this body ({why})**", ""]
-    comp: Comparison = comparison_by_name(_form_name(claim.comparison, form or "linear"),
+    comp: Comparison = comparison_by_name(form_name(claim.comparison, form or "linear"),
                                           comparisons)
     rows = anova.filter(
         (pl.col("comparison") == comp.name) & pl.col("metric").is_in(list(claim.metrics))
@@ -374,7 +371,7 @@ def _map_section(anova: pl.DataFrame, comparisons: tuple[Comparison, ...]) -> li
                             & pl.col("metric").is_in(["backward", "forward_final"]))
         records = sorted(rows.iter_rows(named=True), key=lambda r: (
             r["metric"], r["task"], r["curriculum"], case_sort_key(r["case"])))
-        conf = comp.description.split("; ", 1)[-1]  # the configuration, in words
+        conf = configuration_words(comp.level_a)
         if not records:
             lines += [f"**{conf}: not tested (no data)**", ""]
             continue
