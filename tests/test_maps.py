@@ -25,7 +25,9 @@ from g2p.stats import (
     body_comparisons,
     configuration_words,
     final_forward,
+    form_comparison_name,
     form_name,
+    is_form_comparison,
     map_comparisons,
     stack_runs,
 )
@@ -142,7 +144,12 @@ def test_a_form_comparison_names_and_words_come_from_one_rule_each():
         comps = map_comparisons(comparisons, ["linear", "tanh"])
         names = {c.name for c in comps}
         assert {form_name(c.name, f) for c in comparisons for f in ("linear", "tanh")} <= names
-        for comp in (c for c in comps if c.name.startswith("map_tanh_")):
+        forms = [c for c in comps if is_form_comparison(c)]
+        assert len(forms) == len(comps) - 2 * len(comparisons)  # the rest: within a form
+        for comp in forms:
+            f = comp.level_a.filters
+            conf = f"fb{int(f['feedback'])}-tac{int(f['tactile'])}-{f['ann']}"
+            assert comp.name == form_comparison_name("tanh", conf)
             words = configuration_words(comp.level_a)
             assert words == configuration_words(comp.level_b)
             assert comp.description.endswith(words)

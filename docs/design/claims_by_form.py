@@ -21,7 +21,7 @@ from pathlib import Path
 
 import polars as pl
 
-from g2p.stats import form_name
+from g2p.stats import form_comparison_name, form_name
 from g2p.summary import CLAIMS, case_holds
 
 TASKS = ("cyclical", "p2p")
@@ -52,7 +52,7 @@ def table(root: Path, form: str = "tanh") -> list[str]:
         out.append(f"| ({claim.number}) {claim.title} | " + " | ".join(cells) + " |")
     out += ["", f"| configuration | cyclical: {form} lower / linear lower | "
             f"p2p: {form} lower / linear lower |", "| --- | --- | --- |"]
-    prefix = f"map_{form}_"
+    prefix = form_comparison_name(form, "")
     for name in sorted(n for n in set(anova["comparison"]) if n.startswith(prefix)):
         rows = anova.filter((pl.col("comparison") == name)
                             & pl.col("metric").is_in(["backward", "forward_final"]))

@@ -19,6 +19,8 @@ from pathlib import Path
 
 import polars as pl
 
+from g2p.stats import form_comparison_name
+
 DEG = 180.0 / math.pi
 CASES = ("air", "floor", "light", "heavy")
 
@@ -45,8 +47,9 @@ def table(root: Path, conf: str) -> list[str]:
     bwd, ceil = runs(root, "backward.parquet"), runs(root, "ceiling_backward.parquet")
     keys = ["task", "curriculum", "case"]
     anova_path = root / "tables" / "anova.parquet"
+    form = form_comparison_name("tanh", conf)
     anova = (pl.read_parquet(anova_path).filter(
-        (pl.col("metric") == "backward") & (pl.col("comparison") == f"map_tanh_{conf}"))
+        (pl.col("metric") == "backward") & (pl.col("comparison") == form))
         if anova_path.is_file() else pl.DataFrame())
     out = ["| task, curriculum | case | linear (lsq) | tanh (lsq) | seeds | p (form) | ceiling of "
            "the linear / tanh rows | ceiling seeds |",

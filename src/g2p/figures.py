@@ -27,6 +27,7 @@ from g2p.stats import (
     Comparison,
     as_comparison,
     configuration_words,
+    is_form_comparison,
     level_frames,
     ordered_cases,
     star_labels,
@@ -103,7 +104,7 @@ def _versus(comp: Comparison) -> str:
     """'a vs b' for a figure's title, with what the comparison holds fixed where the levels do
     not say it: the configuration of a map-form comparison, the form of a nonlinear one's."""
     pair = f"{comp.level_a.label} vs {comp.level_b.label}"
-    if comp.name.startswith("map_"):
+    if is_form_comparison(comp):
         return f"{pair} ({configuration_words(comp.level_a)})"
     form = comp.level_a.filters.get("activation", "linear")
     return pair if form == "linear" else f"{pair} ({form} map)"

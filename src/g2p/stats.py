@@ -179,13 +179,24 @@ def form_name(comparison: str, form: str) -> str:
     return comparison if form == "linear" else f"{comparison}_{form}"
 
 
+def form_comparison_name(form: str, configuration: str) -> str:
+    """The name of the comparison of a map form against the linear map in one configuration
+    (``map_<form>_<configuration>``, e.g. ``map_tanh_fb1-tac1-multi``)."""
+    return f"map_{form}_{configuration}"
+
+
+def is_form_comparison(comp: Comparison) -> bool:
+    """Whether a comparison tests the map's form (built by ``map_comparisons``)."""
+    return comp.name.startswith("map_")
+
+
 def map_comparisons(comparisons: tuple[Comparison, ...], forms: Sequence[str]
                     ) -> tuple[Comparison, ...]:
     """The comparisons of a study whose maps come in more than one form (``forms``:
     ``linear`` and nonlinear activations): each comparison within each form (a nonlinear
     form's named ``<name>_<form>``, the linear ones keep their names), then the map's form as
     a factor: each nonlinear form against the linear map in every configuration the
-    comparisons draw on (``map_<form>_<configuration>``). One form: ``comparisons`` as given.
+    comparisons draw on (``form_comparison_name``). One form: ``comparisons`` as given.
     """
     forms = list(dict.fromkeys(forms))
     if len(forms) < 2:
@@ -209,7 +220,7 @@ def map_comparisons(comparisons: tuple[Comparison, ...], forms: Sequence[str]
             f = dict(conf)
             label = f"fb{int(f['feedback'])}-tac{int(f['tactile'])}-{f['ann']}"
             out.append(Comparison(
-                f"map_{form}_{label}", Level(f"{form} map", {**f, "activation": form}),
+                form_comparison_name(form, label), Level(f"{form} map", {**f, "activation": form}),
                 Level("linear map", {**f, "activation": "linear"}),
                 f"(map) {form} vs linear map; {configuration_words(Level('', f))}"))
     return tuple(out)

@@ -22,6 +22,7 @@ from g2p.stats import (
     config_cols,
     configuration_words,
     form_name,
+    is_form_comparison,
     level_frames,
     ordered_cases,
 )
@@ -160,7 +161,7 @@ def case_holds(row: Mapping[str, object]) -> bool:
 def map_forms(comparisons: tuple[Comparison, ...]) -> list[str]:
     """The map forms the comparisons cover, linear first: ``["linear"]`` for a study of one."""
     forms = [c.level_a.filters.get("activation", "linear") for c in comparisons
-             if not c.name.startswith("map_")]
+             if not is_form_comparison(c)]
     return ["linear", *(f for f in dict.fromkeys(forms) if f != "linear")]
 
 
@@ -360,7 +361,7 @@ def _map_section(anova: pl.DataFrame, comparisons: tuple[Comparison, ...]) -> li
     """The map's form as a factor: per configuration, in how many cases the nonlinear map has
     the significantly lower error and in how many the linear one has (backward and final
     forward error), with each case's evidence."""
-    comps = [c for c in comparisons if c.name.startswith("map_")]
+    comps = [c for c in comparisons if is_form_comparison(c)]
     if not comps:
         return []
     lines = [f"## The map's form (one-way ANOVA per case, p <= {ALPHA:g})", "",
