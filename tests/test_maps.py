@@ -148,8 +148,8 @@ def test_a_form_comparison_names_and_words_come_from_one_rule_each():
         assert len(forms) == len(comps) - 2 * len(comparisons)  # the rest: within a form
         for comp in forms:
             f = comp.level_a.filters
-            conf = f"fb{int(f['feedback'])}-tac{int(f['tactile'])}-{f['ann']}"
-            assert comp.name == form_comparison_name("tanh", conf)
+            conf = Configuration(f["feedback"], f["tactile"], f["ann"])
+            assert comp.name == form_comparison_name("tanh", conf.name)
             words = configuration_words(comp.level_a)
             assert words == configuration_words(comp.level_b)
             assert comp.description.endswith(words)

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 import polars as pl
 
+from g2p.config import Configuration
+
 #: Columns that identify one configuration (plus its task and curriculum).
 CONFIG_COLS: tuple[str, ...] = ("curriculum", "task", "feedback", "tactile", "ann")
 
@@ -218,7 +220,7 @@ def map_comparisons(comparisons: tuple[Comparison, ...], forms: Sequence[str]
     for form in (f for f in forms if f != "linear"):
         for conf in confs:
             f = dict(conf)
-            label = f"fb{int(f['feedback'])}-tac{int(f['tactile'])}-{f['ann']}"
+            label = Configuration(f["feedback"], f["tactile"], f["ann"]).name
             out.append(Comparison(
                 form_comparison_name(form, label), Level(f"{form} map", {**f, "activation": form}),
                 Level("linear map", {**f, "activation": "linear"}),
