@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from g2p import settings as settings_mod
-from g2p.body import load_case
+from g2p.body.cases import load_case
 from g2p.config import load
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -6,7 +6,7 @@ import mujoco
 import pytest
 
 from g2p import settings
-from g2p.body import case_mjcf
+from g2p.body.quadruped import case_mjcf
 from g2p.cli import main as g2p_main
 
 CASES = ("air", "floor", "light", "heavy", "weak", "cut")

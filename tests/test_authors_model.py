@@ -28,9 +28,9 @@ import numpy as np
 import pytest
 
 from g2p import settings as settings_mod
-from g2p.babble import babble_activations, n_steps
-from g2p.body import build
+from g2p.body.quadruped import build
 from g2p.config import load, validate
+from g2p.learning.babble import babble_activations, n_steps
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = Path(os.environ.get("G2P_AUTHORS_MODELS")

@@ -7,11 +7,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from g2p.babble import babble_activations, n_steps
+from g2p.body.sim import run_open_loop
 from g2p.config import ConfigError, rng
+from g2p.learning.babble import babble_activations, n_steps
+from g2p.learning.tasks import DIAGONAL_PHASE, TASKS, Desired, cyclical, desired, p2p
 from g2p.names import LEGS, QUADRUPED
-from g2p.sim import run_open_loop
-from g2p.tasks import DIAGONAL_PHASE, TASKS, Desired, cyclical, desired, p2p
 
 # the quadruped's layout, as the tests name it
 N_JOINTS = QUADRUPED.n_joints

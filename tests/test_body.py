@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 
 from g2p import settings as settings_mod
-from g2p.babble import babble_activations, n_steps
-from g2p.body import Body, build, load_case
+from g2p.body.cases import load_case
+from g2p.body.model import Body
+from g2p.body.quadruped import build
+from g2p.learning.babble import babble_activations, n_steps
 from g2p.names import LEGS, MUSCLES_PER_LEG, QUADRUPED
 
 # the quadruped's layout, as the tests name it

@@ -50,18 +50,18 @@ def test_every_rule_has_a_script_and_all_hashes_differ(pkg):
 
 
 def test_controller_change_reruns_learn_and_backward_only(pkg):
-    got = changed_after(pkg, "controller", lambda s: s + "\nEXTRA_CONSTANT = 1\n")
+    got = changed_after(pkg, "learning/controller", lambda s: s + "\nEXTRA_CONSTANT = 1\n")
     assert got == CLOSED_LOOP
 
 
 def test_compiled_loop_change_reruns_learn_and_backward_only(pkg):
-    got = changed_after(pkg, "closed_loop", lambda s: s + "\nEXTRA_CONSTANT = 1\n")
+    got = changed_after(pkg, "learning/closed_loop", lambda s: s + "\nEXTRA_CONSTANT = 1\n")
     assert got == CLOSED_LOOP
 
 
 def test_figures_change_reruns_the_figure_jobs_only(pkg):
-    # the audit job draws the posture figure with g2p.figures; the audit cases do not
-    got = changed_after(pkg, "figures", lambda s: s + "\nEXTRA_CONSTANT = 1\n")
+    # the audit job draws the posture figure with g2p.analysis.figures; the audit cases do not
+    got = changed_after(pkg, "analysis/figures", lambda s: s + "\nEXTRA_CONSTANT = 1\n")
     assert got == {"forward_figures", "backward_figures", "audit", "injury_figures",
                    "injury_survival_figures"}
 
@@ -87,11 +87,13 @@ def test_shared_job_helper_edit_reruns_the_jobs_that_share_it(pkg):
 
 
 @pytest.mark.parametrize("module, edit", [
-    ("controller", lambda s: s.replace('"""', '"""Edited docstring. ', 1)),
-    ("learn", lambda s: s.replace("def learn_case(", "# a new comment\ndef learn_case(")),
+    ("learning/controller", lambda s: s.replace('"""', '"""Edited docstring. ', 1)),
+    ("learning/curriculum",
+     lambda s: s.replace("def learn_case(", "# a new comment\ndef learn_case(")),
     ("pipeline/jobs", lambda s: s.replace(
         '"""The frozen final map,', '"""An edited docstring of a job. The frozen final map,')),
-    ("body", lambda s: "\n\n" + s.replace("    ", "    ", 1) + "\n\n# trailing comment\n"),
+    ("body/quadruped",
+     lambda s: "\n\n" + s.replace("    ", "    ", 1) + "\n\n# trailing comment\n"),
 ])
 def test_docstrings_comments_and_blank_lines_rerun_nothing(pkg, module, edit):
     assert changed_after(pkg, module, edit) == set()
@@ -101,9 +103,10 @@ def test_type_checking_imports_are_not_followed(pkg):
     # tables imports perform only for type hints: the table jobs run no physics code
     mods = {m for m, _ in codehash.script_hash(ROOT / "workflow/scripts/concat_tables.py",
                                                pkg).modules}
-    assert "g2p.tables" not in mods and "g2p.perform" not in mods
+    assert "g2p.analysis.tables" not in mods and "g2p.learning.perform" not in mods
     learn = {m for m, _ in codehash.script_hash(ROOT / "workflow/scripts/learn.py", pkg).modules}
-    assert {"g2p.tables", "g2p.perform", "g2p.controller", "g2p.learn"} <= learn
+    assert {"g2p.analysis.tables", "g2p.learning.perform", "g2p.learning.controller",
+            "g2p.learning.curriculum"} <= learn
 
 
 def test_third_party_versions_of_imported_packages_are_in_the_hash(pkg):
@@ -133,6 +136,6 @@ def test_a_new_package_version_changes_the_hash(pkg, monkeypatch):
 
 
 def test_a_missing_package_module_fails_naming_it(pkg):
-    (pkg / "metrics.py").unlink()
-    with pytest.raises(ImportError, match="g2p.metrics"):
+    (pkg / "learning" / "metrics.py").unlink()
+    with pytest.raises(ImportError, match="g2p.learning.metrics"):
         codehash.script_hash(ROOT / "workflow/scripts/backward.py", pkg)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from g2p.controller import AffineController, reference_controls
+from g2p.learning.controller import AffineController, reference_controls
 from g2p.names import N_LEGS, QUADRUPED
 
 # the quadruped's layout, as the tests name it

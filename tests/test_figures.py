@@ -10,8 +10,8 @@ import numpy as np
 import polars as pl
 import pytest
 
-from g2p.figures import Y_LABEL, all_figures, backward_figure, forward_figure
-from g2p.stats import anova_table
+from g2p.analysis.figures import Y_LABEL, all_figures, backward_figure, forward_figure
+from g2p.analysis.stats import anova_table
 
 CURRICULA = {"E2H": ("air", "floor", "light", "heavy"), "H2E": ("heavy", "light", "floor", "air")}
 CONFIGS = [
@@ -125,7 +125,7 @@ def test_all_figures_names_and_no_pyplot_figures(tables, tmp_path: Path) -> None
 def test_save_figure_lays_out_once_for_both_formats(monkeypatch, tmp_path: Path) -> None:
     from matplotlib.layout_engine import ConstrainedLayoutEngine
 
-    from g2p.figures import FORMATS, _new_figure, save_figure
+    from g2p.analysis.figures import FORMATS, _new_figure, save_figure
 
     calls = []
     execute = ConstrainedLayoutEngine.execute
@@ -141,7 +141,7 @@ def test_save_figure_lays_out_once_for_both_formats(monkeypatch, tmp_path: Path)
 
 
 def test_titles_name_the_form_and_a_map_comparisons_configuration(tables, tmp_path: Path) -> None:
-    from g2p.stats import COMPARISONS, map_comparisons
+    from g2p.analysis.stats import COMPARISONS, map_comparisons
 
     forward, backward, _ = tables
     both = [pl.concat([t.with_columns(activation=pl.lit("linear")),

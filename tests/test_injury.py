@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 
 from g2p import settings as settings_mod
-from g2p.babble import babble_activations, n_steps
-from g2p.body import Body, load_case
+from g2p.body.cases import load_case
+from g2p.body.model import Body
 from g2p.config import ConfigError
+from g2p.learning.babble import babble_activations, n_steps
 from g2p.names import LEGS, MUSCLES_PER_LEG, QUADRUPED
 from g2p.settings import validate
 
@@ -154,7 +155,7 @@ def test_schema_legs_and_muscles_match_the_layout():
 def test_audit_reports_the_injured_legs_own_coverage(settings, bodies):
     import dataclasses
 
-    from g2p.audit import AUDIT_SCHEMA, audit_case, leg_coverage
+    from g2p.analysis.audit import AUDIT_SCHEMA, audit_case, leg_coverage
 
     small = dataclasses.replace(settings.audit, n_postures=12, hold_s=0.2)
     babble = dataclasses.replace(settings.babble, duration_s=1.0)

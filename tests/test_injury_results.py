@@ -10,17 +10,17 @@ import polars as pl
 import pytest
 from statsmodels.stats.weightstats import ttost_paired
 
-from g2p import injury
 from g2p import settings as settings_mod
-from g2p.config import ConfigError, configurations, load
-from g2p.settings import validate
-from g2p.stats import stack_runs as stack
-from g2p.tables import (
+from g2p.analysis import injury
+from g2p.analysis.stats import stack_runs as stack
+from g2p.analysis.tables import (
     BACKWARD_SCHEMA,
     FORWARD_SCHEMA,
     STAGE_BACKWARD_SCHEMA,
     labelled,
 )
+from g2p.config import ConfigError, configurations, load
+from g2p.settings import validate
 
 INJURY_FILES = ("config/config.yaml", "config/injury.yaml")
 
@@ -317,7 +317,7 @@ def test_summary_says_the_budget_beside_the_bound(d):
 
 
 def test_forward_figure_has_a_panel_per_map_form(d, tmp_path):
-    from g2p.figures import injury_forward_figure
+    from g2p.analysis.figures import injury_forward_figure
 
     lin = _forward({(cur, s): [[0.2, 0.1], [0.2, 0.1], [0.3, 0.1], [0.3, 0.2]]
                     for cur in ("injury", "injury_control") for s in range(2)})

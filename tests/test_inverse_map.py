@@ -6,23 +6,21 @@ import numpy as np
 import pytest
 import torch
 
-from g2p import training
-from g2p.checkpoint import load_checkpoint, save_checkpoint
 from g2p.config import ConfigError
-from g2p.names import N_LEGS, QUADRUPED
-from g2p.net import InverseMap, NetSpec, group_indices, input_scale, predict, to_affine
-from g2p.reference import least_squares_affine, least_squares_from_moments, row_moments
-from g2p.training import (
+from g2p.learning import moments
+from g2p.learning.checkpoint import load_checkpoint, save_checkpoint
+from g2p.learning.moments import (
     ADAM_BETAS,
     ADAM_EPS,
-    TrainParams,
-    _moment_sse_and_grads,
-    _Moments,
-    _Params,
+    Moments,
+    Params,
+    moment_sse_and_grads,
     row_width,
-    sample_rows,
-    train,
 )
+from g2p.learning.net import InverseMap, NetSpec, group_indices, input_scale, predict, to_affine
+from g2p.learning.reference import least_squares_affine, least_squares_from_moments, row_moments
+from g2p.learning.training import TrainParams, sample_rows, train
+from g2p.names import N_LEGS, QUADRUPED
 
 # the quadruped's layout, as the tests name it
 N_ROW = row_width(QUADRUPED)
@@ -176,10 +174,10 @@ def test_moment_gradient_matches_autograd():
         Y = np.random.default_rng(2).normal(size=(64, N_MUSCLES))
         model = InverseMap(s, input_scale(X), seed=3)
         rows = sample_rows(X, Y)
-        mom = _Moments.of(model)
+        mom = Moments.of(model)
         S, yy = mom.blocks((rows.T @ rows).numpy().ravel())  # float32 Gram, as in training
-        p, grad = _Params.from_model_layout(model, model.flat.detach()), _Params.like(model)
-        sse = _moment_sse_and_grads(p, S, yy, mom.n_in, grad)
+        p, grad = Params.from_model_layout(model, model.flat.detach()), Params.like(model)
+        sse = moment_sse_and_grads(p, S, yy, mom.n_in, grad)
 
         xb = model.group_view(model.scaled_rows(X))
         yb = model.group_view(model.grouped_targets(Y))
@@ -194,7 +192,7 @@ def test_moment_gradient_matches_autograd():
         # The moment layout maps back onto the model's flat vector exactly.
         np.testing.assert_array_equal(p.to_model_layout(model), model.flat.numpy())
         np.testing.assert_array_equal(
-            _Params.from_model_layout(model, model.flat.detach()).a1[:, :n_in],
+            Params.from_model_layout(model, model.flat.detach()).a1[:, :n_in],
             model.w1.detach().numpy())
 
 
@@ -267,7 +265,7 @@ def test_blocks_reduced_a_chunk_at_a_time_train_the_same_bits(monkeypatch):
     p = params(batch_size=64, batch_block=16)  # 100 blocks of training rows, a short tail
     flats = []
     for chunk in (1, 7, 10_000):
-        monkeypatch.setattr(training, "BLOCK_CHUNK", chunk)
+        monkeypatch.setattr(moments, "BLOCK_CHUNK", chunk)
         model = InverseMap(s, input_scale(X), seed=3)
         train(model, X, Y + 0.01 * X[:, :12], epochs=3, params=p, seed=4)
         flats.append(model.flat.clone())

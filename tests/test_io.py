@@ -16,10 +16,10 @@ from g2p.names import QUADRUPED
 
 def _writers(path: Path):
     """One writer per file format of the pipeline, each through ``io.atomic_write``."""
-    from g2p.checkpoint import save_checkpoint
-    from g2p.controller import save_affine
-    from g2p.figures import _new_figure, save_figure
-    from g2p.net import InverseMap, NetSpec
+    from g2p.analysis.figures import _new_figure, save_figure
+    from g2p.learning.checkpoint import save_checkpoint
+    from g2p.learning.controller import save_affine
+    from g2p.learning.net import InverseMap, NetSpec
 
     model = InverseMap(NetSpec("multi", True, 24, 6, QUADRUPED), np.ones(28), seed=0)
     fig = _new_figure(2, 2)

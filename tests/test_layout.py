@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from g2p.audit import leg_coverage
+from g2p.analysis.audit import leg_coverage
+from g2p.analysis.stats import COMPARISONS, body_comparisons
 from g2p.names import QUADRUPED, Layout, Limb
 from g2p.settings import JointBox
-from g2p.stats import COMPARISONS, body_comparisons
 
 FINGER = Layout((Limb("finger", ("a", "b", "c"), ("m0", "m1", "m2", "m3")),))
 
@@ -70,7 +70,7 @@ def test_mjcf_task_boxes_drive_each_joint(settings):
     """An MJCF body's cyclical task: each joint over its own box with its own phase lag."""
     import dataclasses
 
-    from g2p.tasks import cyclical, p2p
+    from g2p.learning.tasks import cyclical, p2p
 
     lay = FINGER
     joints = {"a": JointBox((0.0, 1.0)), "b": JointBox((-0.5, 0.5), np.pi / 2),

@@ -9,15 +9,17 @@ import numpy as np
 import polars as pl
 import pytest
 
-from g2p import learn, perform
 from g2p import settings as settings_mod
-from g2p.body import build, load_case
+from g2p.analysis.tables import attempts_frame
+from g2p.body.cases import load_case
+from g2p.body.quadruped import build
+from g2p.body.trial import frame_qpos
 from g2p.config import Configuration
-from g2p.controller import load_affine
 from g2p.io import save_npz
+from g2p.learning import curriculum as learn
+from g2p.learning import perform
+from g2p.learning.controller import load_affine
 from g2p.names import QUADRUPED
-from g2p.tables import attempts_frame
-from g2p.trial import frame_qpos
 
 # the quadruped's layout, as the tests name it
 JOINT_NAMES = QUADRUPED.joint_names
@@ -177,8 +179,8 @@ def test_exported_map_of_another_run_is_refused(tmp_path):
 def test_open_loop_attempt_equals_the_closed_loop(short_cfg, case):
     """Without feedback and touch an attempt runs open loop: the same trial, bitwise, as
     stepping the same affine controller in the Python loop."""
-    from g2p.controller import AffineController
-    from g2p.sim import run_closed_loop
+    from g2p.body.sim import run_closed_loop
+    from g2p.learning.controller import AffineController
 
     W = np.random.default_rng(0).normal(0, 0.05, (12, 28))
     b = np.full(12, 0.4)  # some activations leave [0, 1]: both paths must clamp alike
@@ -217,7 +219,7 @@ def test_backward_records_hold_each_cases_qpos(best_run, short_cfg):
 def test_study_steps_count_what_a_run_simulates(best_run, cfg):
     """bench's stated count for a one-run study equals the steps the run really simulated
     (scaling babbling, babbling, every attempt, both backward tests), audit aside."""
-    from g2p.audit import audit_steps
+    from g2p.analysis.audit import audit_steps
     from g2p.tools.bench import study_steps
 
     c = _short(cfg)

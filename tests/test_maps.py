@@ -1,5 +1,6 @@
 """The map's form as a study factor (a configuration's ``activation``, ``ann.nonlinear``,
-mixed tables, the form's comparisons) and the learnable-ceiling reference (``g2p.ceiling``)."""
+mixed tables, the form's comparisons) and the learnable-ceiling reference
+(``g2p.learning.ceiling``)."""
 
 from __future__ import annotations
 
@@ -12,14 +13,8 @@ import polars as pl
 import pytest
 
 from g2p import settings as settings_mod
-from g2p.ceiling import ceiling_spec, learnable_ceiling
-from g2p.config import ConfigError, Configuration, configurations, validate
-from g2p.learn import net_spec, train_params
-from g2p.limits import binds, limits_table
-from g2p.names import QUADRUPED
-from g2p.net import NetSpec, input_scale
-from g2p.reference import least_squares_affine
-from g2p.stats import (
+from g2p.analysis.limits import binds, limits_table
+from g2p.analysis.stats import (
     COMPARISONS,
     anova_table,
     body_comparisons,
@@ -31,8 +26,14 @@ from g2p.stats import (
     map_comparisons,
     stack_runs,
 )
-from g2p.tables import BACKWARD_SCHEMA, backward_frame, configuration_name, labelled
-from g2p.training import sample_rows
+from g2p.analysis.tables import BACKWARD_SCHEMA, backward_frame, configuration_name, labelled
+from g2p.config import ConfigError, Configuration, configurations, validate
+from g2p.learning.ceiling import ceiling_spec, learnable_ceiling
+from g2p.learning.curriculum import net_spec, train_params
+from g2p.learning.net import NetSpec, input_scale
+from g2p.learning.reference import least_squares_affine
+from g2p.learning.training import sample_rows
+from g2p.names import QUADRUPED
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
@@ -213,7 +214,7 @@ def test_the_ceiling_learns_a_saturating_map_the_least_squares_one_cannot(settin
     net, result = learnable_ceiling(rows, spec, input_scale(X[fit]), ceiling, settings.ann, 3,
                                     "E2H", "cyclical", conf)
     assert 1 <= result.epochs_run <= 60
-    from g2p.net import predict
+    from g2p.learning.net import predict
     W, b = least_squares_affine(rows, spec)
     err_net = np.mean((predict(net, X[test]) - Y[test]) ** 2)
     err_lsq = np.mean((X[test] @ W.T + b - Y[test]) ** 2)
@@ -249,7 +250,7 @@ def test_limits_table_means_the_three_maps_on_the_ceilings_seeds():
 
 
 def test_replication_keeps_the_forms_apart_and_sets_the_authors_beside_the_linear_map():
-    from g2p.replication import replication_table
+    from g2p.analysis.replication import replication_table
 
     best, best_tanh = Configuration(True, True, "multi"), Configuration(True, True, "multi",
                                                                         "tanh")
@@ -264,7 +265,7 @@ def test_replication_keeps_the_forms_apart_and_sets_the_authors_beside_the_linea
 
 
 def test_limits_page_reports_the_best_configurations_and_counts_by_form():
-    from g2p.limits import limits_markdown
+    from g2p.analysis.limits import limits_markdown
 
     best, twin = Configuration(True, True, "multi"), Configuration(True, True, "multi", "tanh")
     bwd = stack_runs([_run(c, s, {"air": 0.02 if c.linear else 0.01, "floor": math.nan})

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from g2p.audit import free_postures, grid_coverage
-from g2p.metrics import rmse, rmse_rel
+from g2p.analysis.audit import free_postures, grid_coverage
+from g2p.learning.metrics import rmse, rmse_rel
 from g2p.names import QUADRUPED
 
 THIGH = (-0.8, 0.6)

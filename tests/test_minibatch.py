@@ -1,4 +1,4 @@
-"""Tests of the compiled row-by-row epoch (``g2p.minibatch``, ``ann.batch_block: 1``)."""
+"""Tests of the compiled row-by-row epoch (``g2p.learning.minibatch``, ``ann.batch_block: 1``)."""
 
 from __future__ import annotations
 
@@ -6,20 +6,18 @@ import numpy as np
 import pytest
 import torch
 
-from g2p import minibatch
-from g2p.names import QUADRUPED
-from g2p.net import InverseMap, NetSpec, input_scale
-from g2p.training import (
-    TrainParams,
-    _compiled_row_epochs,
-    _Moments,
-    _numpy_epochs,
-    _Params,
-    _row_batches,
+from g2p.learning import minibatch
+from g2p.learning.moments import (
+    Moments,
+    Params,
+    compiled_row_epochs,
+    numpy_epochs,
+    row_batches,
     row_width,
-    sample_rows,
-    train_rows,
 )
+from g2p.learning.net import InverseMap, NetSpec, input_scale
+from g2p.learning.training import TrainParams, sample_rows, train_rows
+from g2p.names import QUADRUPED
 
 # the quadruped's layout, as the tests name it
 N_ROW = row_width(QUADRUPED)
@@ -56,21 +54,21 @@ def dyadic_rows(n: int, seed: int) -> torch.Tensor:
 def one_epoch(kind: str, model: InverseMap, rows: torch.Tensor, p: TrainParams,
               seed: int) -> tuple[float, int, np.ndarray, np.ndarray, np.ndarray]:
     """One epoch from a warm Adam state (step 3, random moments) on the numpy path
-    (``_row_batches``, the per-batch numpy code ``train_rows`` used before) or the compiled
+    (``row_batches``, the per-batch numpy code ``train_rows`` used before) or the compiled
     one, both drawing the epoch's order from the same seeded generator."""
-    mom = _Moments.of(model)
+    mom = Moments.of(model)
     n = rows.shape[0]
     train_idx = torch.randperm(n, generator=torch.Generator().manual_seed(0))[n // 5 :]
     gen = torch.Generator().manual_seed(seed)
-    w = _Params.from_model_layout(model, model.flat.detach())
+    w = Params.from_model_layout(model, model.flat.detach())
     rng = np.random.default_rng(1)
     m = rng.normal(0, 1e-2, w.flat.shape)
     v = rng.uniform(0, 1e-3, w.flat.shape)
     if kind == "numpy":
-        epoch = _numpy_epochs(_row_batches(rows, train_idx, p, mom, gen), p.lr, mom, model,
+        epoch = numpy_epochs(row_batches(rows, train_idx, p, mom, gen), p.lr, mom, model,
                               w, m, v)
     else:
-        epoch = _compiled_row_epochs(rows, train_idx, p, mom, gen, model, w, m, v)
+        epoch = compiled_row_epochs(rows, train_idx, p, mom, gen, model, w, m, v)
     total, step = epoch(3)
     return total, step, w.flat, m, v
 
@@ -88,7 +86,7 @@ def test_compiled_epoch_equals_numpy_epoch(ann, tactile, n):
     np.testing.assert_allclose(got[0], want[0], rtol=1e-9)
     for g, w in zip(got[2:], want[2:], strict=True):
         assert np.max(np.abs(g - w)) <= 1e-9 * np.max(np.abs(w))
-    start = _Params.from_model_layout(model, model.flat.detach()).flat
+    start = Params.from_model_layout(model, model.flat.detach()).flat
     assert np.max(np.abs(got[2] - start)) > 1e-3  # the epoch moved the weights
 
 
@@ -147,9 +145,9 @@ def test_narrow_and_wide_loops_give_the_same_bits(ann, tactile):
     s = spec(ann, tactile)
     rows, train_idx = rows_and_split(1013, seed=4, p=params())
     model = InverseMap(s, input_scale(rows[:, :N_IN].numpy()), seed=3)
-    mom = _Moments.of(model)
+    mom = Moments.of(model)
     order = train_idx[torch.randperm(len(train_idx), generator=torch.Generator().manual_seed(1))]
-    start = _Params.from_model_layout(model, model.flat.detach()).flat
+    start = Params.from_model_layout(model, model.flat.detach()).flat
     out = []
     for kernel in (minibatch._epoch_narrow, minibatch._epoch_wide):
         theta, m, v = start.copy(), np.zeros_like(start), np.zeros_like(start)

@@ -1,4 +1,4 @@
-"""A body read from an MJCF file (g2p.mjcf): MyoSuite's finger and elbow, and every bad input
+"""A body read from an MJCF file (g2p.body.mjcf): MyoSuite's finger and elbow, and every bad input
 of ``body.mjcf`` failing once, with a ConfigError naming its key."""
 
 from __future__ import annotations
@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from g2p import mjcf, settings
+from g2p import settings
+from g2p.body import check, mjcf
 from g2p.config import ConfigError, deep_merge
 from g2p.settings import MjcfBody, MjcfLimb, MjcfLoad
 
@@ -58,7 +59,7 @@ def merged(override: dict, base: dict | None = None) -> dict:
 
 
 def validate(override: dict, base: dict | None = None) -> dict:
-    return settings.validate(merged(override, base))
+    return check.validate(merged(override, base))
 
 
 def fails(override: dict, *needles: str, base: dict | None = None) -> str:
@@ -80,7 +81,7 @@ def typed(override: dict, base: dict | None = None) -> settings.Settings:
 
 def test_the_default_quadruped_config_still_validates():
     cfg = _default()
-    assert settings.validate(cfg) is cfg
+    assert check.validate(cfg) is cfg
     assert settings.from_config(cfg).body.mjcf is None
 
 
@@ -353,12 +354,12 @@ def test_study_case_must_keep_the_models_base(change):
 def test_unused_cases_may_have_a_floor():
     cfg = merged({})
     assert cfg["cases"]["floor"]["floor"] and cfg["cases"]["weak"]["injury"]  # not run
-    settings.validate(cfg)
+    check.validate(cfg)
 
 
 def test_load_kg_on_the_quadruped():
     with pytest.raises(ConfigError, match=r"'cases.light.load_kg'.*only an MJCF body"):
-        settings.validate(deep_merge(_default(), {"cases": {"light": {"load_kg": 1.0}}}))
+        check.validate(deep_merge(_default(), {"cases": {"light": {"load_kg": 1.0}}}))
 
 
 def test_task_box_outside_the_joints_range():
@@ -383,7 +384,7 @@ def test_controlled_joint_without_a_box():
     cfg = merged({})
     del cfg["task"]["p2p"]["joints"]["IFdip"]  # deep_merge cannot remove a key
     with pytest.raises(ConfigError, match=r"'task.p2p.joints'.*'IFdip'"):
-        settings.validate(cfg)
+        check.validate(cfg)
     fails({"task": {"cyclical": {"joints": None}}}, "'task.cyclical.joints'",
           "task.cyclical.joints and task.p2p.joints")
 
@@ -392,7 +393,7 @@ def test_task_joints_on_the_quadruped():
     cfg = deep_merge(_default(), {"task": {"cyclical": {"joints": {"rb_thigh": {
         "range": [-0.8, -0.3]}}}}})
     with pytest.raises(ConfigError, match=r"'task.cyclical.joints'.*thigh_range"):
-        settings.validate(cfg)
+        check.validate(cfg)
 
 
 def test_injury_on_an_mjcf_body():
@@ -409,13 +410,13 @@ def test_schema_rejects_unknown_keys():
 
 
 def test_validation_does_not_make_every_job_depend_on_mjcf():
-    # settings.validate reaches g2p.mjcf without an import statement (the code hash follows
-    # those): a table job's code stays free of g2p.mjcf and MuJoCo
+    # the workflow's validation (g2p.body.check) imports g2p.body.mjcf; no job imports it, so a
+    # table job's code stays free of g2p.body.mjcf and MuJoCo
     from g2p.pipeline import codehash
 
     h = codehash.script_hash(ROOT / "workflow" / "scripts" / "concat_tables.py",
                              ROOT / "src" / "g2p")
-    assert "g2p.mjcf" not in dict(h.modules) and "mujoco" not in dict(h.packages)
+    assert "g2p.body.mjcf" not in dict(h.modules) and "mujoco" not in dict(h.packages)
 
 
 def test_per_limb_nets_on_unequal_limbs_fail_naming_the_configuration(tiny):
@@ -467,14 +468,21 @@ def test_a_muscle_spanning_two_limbs_fails_naming_it():
     assert "TRI" in msg or "BIC" in msg
 
 
-def test_the_quadrupeds_jobs_do_not_run_the_mjcf_loader():
-    """A change to g2p.mjcf reruns an MJCF body's jobs (through their ``body_model`` param),
-    not the quadruped's: no physics job's code hash holds it."""
+def test_every_job_that_loads_a_body_hashes_both_builders():
+    """A body is loaded by plain imports of both builders (``g2p.body.cases``), so the code
+    hash sees what runs: an edit to either builder reruns every job that loads a body (the
+    physics), and none that only reads tables."""
     from g2p.pipeline import codehash
 
-    for script in ("babble.py", "learn.py", "backward.py", "audit_case.py"):
+    def modules(script: str) -> dict[str, str]:
         h = codehash.script_hash(ROOT / "workflow" / "scripts" / script, ROOT / "src" / "g2p")
-        assert "g2p.mjcf" not in dict(h.modules), script
+        return dict(h.modules)
+
+    for script in ("babble.py", "learn.py", "backward.py", "audit_case.py"):
+        got = modules(script)
+        assert {"g2p.body.mjcf", "g2p.body.quadruped", "g2p.body.cases"} <= set(got), script
+    for script in ("concat_tables.py", "anova.py", "summary.py"):
+        assert not {"g2p.body.mjcf", "g2p.body.quadruped"} & set(modules(script)), script
 
 
 def test_the_model_digest_follows_the_compiled_model(tiny):

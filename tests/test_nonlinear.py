@@ -10,19 +10,25 @@ import numpy as np
 import pytest
 import torch
 
-from g2p import learn, perform
 from g2p import settings as settings_mod
-from g2p.body import load_case
-from g2p.checkpoint import load_checkpoint, save_checkpoint
+from g2p.body.cases import load_case
+from g2p.body.sim import run_closed_loop
 from g2p.config import ConfigError, validate
 from g2p.config import load as load_config
-from g2p.controller import load_affine, save_affine
+from g2p.learning import curriculum as learn
+from g2p.learning import perform
+from g2p.learning.checkpoint import load_checkpoint, save_checkpoint
+from g2p.learning.controller import load_affine, save_affine
+from g2p.learning.net import InverseMap, NetSpec, input_scale, predict, predict64, to_affine
+from g2p.learning.nonlinear import (
+    NetWeights,
+    NonlinearController,
+    reference_controls,
+    reference_inputs,
+)
+from g2p.learning.reference import least_squares_affine
+from g2p.learning.training import TrainParams, sample_rows, train_rows
 from g2p.names import QUADRUPED
-from g2p.net import InverseMap, NetSpec, input_scale, predict, predict64, to_affine
-from g2p.nonlinear import NetWeights, NonlinearController, reference_controls, reference_inputs
-from g2p.reference import least_squares_affine
-from g2p.sim import run_closed_loop
-from g2p.training import TrainParams, sample_rows, train_rows
 
 N_IN, N_MUSCLES, N_JOINTS, N_TOUCH = (QUADRUPED.n_inputs, QUADRUPED.n_muscles,
                                       QUADRUPED.n_joints, QUADRUPED.n_touch)
@@ -170,7 +176,7 @@ def a_net(activation: str = "tanh", tactile: bool = True) -> NetWeights:
 def test_compiled_trial_equals_the_python_loop(settings, floor, activation, feedback, tactile):
     """The compiled trial loop is, bit for bit, the trial ``run_closed_loop`` gives stepping
     the same controller from Python."""
-    from g2p.closed_loop import run_nonlinear
+    from g2p.learning.closed_loop import run_nonlinear
 
     net = a_net(activation, tactile)
     target = perform.task_trajectory(settings.task.cyclical, "floor", 0, backward=False,

@@ -620,7 +620,7 @@ ALL_RULES = {"audit_case", "audit", "babble", "scaling_babble", "learn", "backwa
     ("src/g2p/controller.py", lambda s: s + "\nEXTRA_CONSTANT = 1\n",
      {"learn", "backward", "forward_table", "backward_table", "anova", "forward_figures",
       "backward_figures", "summary", "replication"}),
-    # the audit job draws its posture figure with g2p.figures (its cases do not rerun)
+    # the audit job draws its posture figure with g2p.analysis.figures (its cases do not rerun)
     ("src/g2p/figures.py", lambda s: s + "\nEXTRA_CONSTANT = 1\n",
      {"forward_figures", "backward_figures", "audit"}),
     ("src/g2p/io.py", lambda s: s + "\nEXTRA_CONSTANT = 1\n", ALL_RULES),

@@ -12,16 +12,16 @@ import pytest
 import torch
 from scipy.signal import filtfilt
 
-from g2p import learn
 from g2p import settings as settings_mod
-from g2p.babble import scaling_babble
-from g2p.body import load_case
+from g2p.body.cases import load_case
 from g2p.config import ConfigError, Configuration, rng
+from g2p.learning import curriculum as learn
+from g2p.learning.babble import scaling_babble
+from g2p.learning.net import InverseMap, NetSpec, input_scale
+from g2p.learning.perform import attempt, task_trajectory
+from g2p.learning.tasks import p2p
+from g2p.learning.training import TrainParams, sample_rows, train_rows
 from g2p.names import LEGS, QUADRUPED
-from g2p.net import InverseMap, NetSpec, input_scale
-from g2p.perform import attempt, task_trajectory
-from g2p.tasks import p2p
-from g2p.training import TrainParams, sample_rows, train_rows
 
 # the quadruped's layout, as the tests name it
 N_KINEMATIC_INPUTS = QUADRUPED.n_kinematic_inputs

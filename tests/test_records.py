@@ -11,14 +11,14 @@ import pyarrow.parquet as pq
 import pytest
 
 from g2p import io
-from g2p.babble import babble_activations, n_steps
+from g2p.analysis.tables import attempts_frame, kept_records
+from g2p.body.sim import run_open_loop
+from g2p.body.trial import derived_ddq, derived_dq, trial_frame
+from g2p.learning.babble import babble_activations, n_steps
+from g2p.learning.perform import Attempt
+from g2p.learning.tasks import desired
 from g2p.names import QUADRUPED
-from g2p.perform import Attempt
-from g2p.sim import run_open_loop
-from g2p.tables import attempts_frame, kept_records
-from g2p.tasks import desired
 from g2p.tools import compare
-from g2p.trial import derived_ddq, derived_dq, trial_frame
 
 # the quadruped's layout, as the tests name it
 ACT_COLS = QUADRUPED.act_cols

@@ -9,8 +9,13 @@ import numpy as np
 import polars as pl
 import pytest
 
-from g2p.replication import bootstrap_median, replication_markdown, replication_table, verdict
-from g2p.tables import BACKWARD_SCHEMA
+from g2p.analysis.replication import (
+    bootstrap_median,
+    replication_markdown,
+    replication_table,
+    verdict,
+)
+from g2p.analysis.tables import BACKWARD_SCHEMA
 
 AUTHORS = {"best": {"cyclical": {"air": 3.0}}, "worst": {"cyclical": {"air": 5.0}}}
 

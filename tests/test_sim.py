@@ -11,13 +11,13 @@ import polars as pl
 import pytest
 
 from g2p import settings as settings_mod
-from g2p.babble import babble_activations, n_steps
-from g2p.body import build
-from g2p.closed_loop import run_affine
+from g2p.body.quadruped import build
+from g2p.body.sim import SimulationError, Trial, hold_postures, run_closed_loop, run_open_loop
+from g2p.body.trial import read_trial, write_trial
 from g2p.io import read_meta
+from g2p.learning.babble import babble_activations, n_steps
+from g2p.learning.closed_loop import run_affine
 from g2p.names import JOINTS, LEGS, N_LEGS, QUADRUPED
-from g2p.sim import SimulationError, Trial, hold_postures, run_closed_loop, run_open_loop
-from g2p.trial import read_trial, write_trial
 
 # the quadruped's layout, as the tests name it
 N_JOINTS = QUADRUPED.n_joints
@@ -268,7 +268,7 @@ def test_trial_file_carries_qpos_and_joint_names(floor_babble, bodies, tmp_path)
 
 
 def _affine(b, n: int, feedback: bool, tactile: bool):
-    from g2p.controller import AffineController
+    from g2p.learning.controller import AffineController
 
     rng = np.random.default_rng(11)
     t = np.arange(n)[:, None] * b.dt

@@ -9,7 +9,7 @@ import polars as pl
 import pytest
 from scipy.stats import f_oneway
 
-from g2p.stats import (
+from g2p.analysis.stats import (
     ANOVA_SCHEMA,
     COMPARISONS,
     anova_table,

@@ -8,8 +8,8 @@ import numpy as np
 import polars as pl
 import pytest
 
-from g2p.stats import anova_table
-from g2p.summary import CLAIMS, headline_table, summary_markdown, verdict
+from g2p.analysis.stats import anova_table
+from g2p.analysis.summary import CLAIMS, headline_table, summary_markdown, verdict
 
 DEG = math.pi / 180
 CASES = ("air", "floor", "light", "heavy")
@@ -197,7 +197,7 @@ def _two_forms(tanh_best_deg: float) -> tuple[pl.DataFrame, pl.DataFrame]:
 
 
 def test_summary_of_two_map_forms_has_each_forms_claims_and_the_forms_factor() -> None:
-    from g2p.stats import COMPARISONS, map_comparisons
+    from g2p.analysis.stats import COMPARISONS, map_comparisons
 
     forward, backward = _two_forms(tanh_best_deg=2.0)
     comps = map_comparisons(COMPARISONS, ["linear", "tanh"])

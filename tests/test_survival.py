@@ -9,9 +9,10 @@ import numpy as np
 import polars as pl
 import pytest
 
-from g2p import injury, learn
 from g2p import settings as settings_mod
+from g2p.analysis import injury
 from g2p.config import ConfigError, Configuration, load
+from g2p.learning import curriculum as learn
 from g2p.settings import validate
 
 INJURY_FILES = ("config/config.yaml", "config/injury.yaml")
@@ -212,7 +213,7 @@ def test_survival_table_is_the_life_table_of_each_group():
 
 
 def test_survival_figure_draws_each_curriculum_and_stage(tmp_path):
-    from g2p.figures import injury_survival_figure
+    from g2p.analysis.figures import injury_survival_figure
 
     rec = _recovery({"multi": [(0, 4), (2, 4), (None, 4)], "single": [(None, 4)] * 3})
     control = rec.with_columns(curriculum=pl.lit("injury_control"), case=pl.lit("floor"))
@@ -229,8 +230,8 @@ def test_survival_figure_draws_each_curriculum_and_stage(tmp_path):
 def test_survival_figure_labels_a_nonlinear_map_by_its_full_name(tmp_path):
     """The tanh twin of a configuration is its own curve, named in full, dashed in the colour
     of the linear map's."""
-    from g2p.figures import injury_survival_figure
-    from g2p.stats import stack_runs
+    from g2p.analysis.figures import injury_survival_figure
+    from g2p.analysis.stats import stack_runs
 
     lin = _recovery({"multi": [(0, 4), (2, 4), (None, 4)], "single": [(None, 4)] * 3})
     tanh = _recovery({"multi": [(1, 4), (1, 4), (1, 4)]}).with_columns(

@@ -17,12 +17,12 @@ import polars as pl
 import pytest
 
 from g2p import io, video
-from g2p.babble import babble_activations
-from g2p.body import case_mjcf
+from g2p.body.quadruped import case_mjcf
+from g2p.body.sim import run_open_loop
+from g2p.body.trial import trial_frame
 from g2p.config import rng
+from g2p.learning.babble import babble_activations
 from g2p.names import LEGS, QUADRUPED
-from g2p.sim import run_open_loop
-from g2p.trial import trial_frame
 from g2p.video import media, render
 
 # the quadruped's layout, as the tests name it

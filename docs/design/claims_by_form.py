@@ -3,12 +3,12 @@ affine ceiling), from a finished results root's ANOVA table:
 
     python docs/design/claims_by_form.py results/nonlinear [tanh]
 
-Per claim of the paper (g2p.summary.CLAIMS) and task: in how many cases it holds with the
+Per claim of the paper (g2p.analysis.summary.CLAIMS) and task: in how many cases it holds with the
 linear map and with the nonlinear one (the claimed level has the lower mean error and
 p <= 0.05; backward and final forward error, 2 curricula x 4 cases, claim (c) backward in air
 and heavy). Then the map's form per configuration: in how many cases the nonlinear map has
 the significantly lower error, and in how many the linear one has. Every count comes from
-tables/anova.parquet, by the rules results/summary.md states (g2p.summary.case_holds).
+tables/anova.parquet, by the rules results/summary.md states (g2p.analysis.summary.case_holds).
 Last, per configuration and task, each form's backward error (deg, mean over 14 seeds per
 cell): the mean over the 2 curricula x 4 cases and the worst cell (tables/backward.parquet).
 """
@@ -21,8 +21,8 @@ from pathlib import Path
 
 import polars as pl
 
-from g2p.stats import form_comparison_name, form_name
-from g2p.summary import CLAIMS, case_holds
+from g2p.analysis.stats import form_comparison_name, form_name
+from g2p.analysis.summary import CLAIMS, case_holds
 
 TASKS = ("cyclical", "p2p")
 DEG = 180.0 / math.pi

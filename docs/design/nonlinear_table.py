@@ -19,7 +19,7 @@ from pathlib import Path
 
 import polars as pl
 
-from g2p.stats import form_comparison_name
+from g2p.analysis.stats import form_comparison_name
 
 DEG = 180.0 / math.pi
 CASES = ("air", "floor", "light", "heavy")

@@ -33,7 +33,7 @@ DEFAULT_CONFIG = "config/config.yaml"
 
 def write_assets(s: Settings, out: str | Path) -> list[Path]:
     """Every case's MJCF of the settings, as the builder writes it, into ``out/<case>.xml``."""
-    from g2p.body import case_mjcf
+    from g2p.body.quadruped import case_mjcf
     from g2p.io import atomic_write
 
     out = Path(out)
@@ -56,12 +56,12 @@ def body_main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--config", nargs="+", default=[DEFAULT_CONFIG],
                     help=f"config files, later ones win (default {DEFAULT_CONFIG})")
     a = ap.parse_args(argv)
-    from g2p import settings
-    from g2p.body import case_mjcf
+    from g2p.body import check
+    from g2p.body.quadruped import case_mjcf
     from g2p.config import ConfigError
 
     try:
-        s = settings.load(*a.config)
+        s = check.load(*a.config)
         if a.assets and s.body.mjcf is not None:
             raise ConfigError("--assets writes the quadruped's cases; an MJCF body's model is "
                               f"its own file, {s.body.mjcf.model!r} (print a case with --case)")
@@ -74,7 +74,7 @@ def body_main(argv: Sequence[str] | None = None) -> int:
         print(f"error: {e}", file=sys.stderr)
         return 2
     if s.body.mjcf is not None:  # the user's model with the case's load, as compiled
-        from g2p import mjcf
+        from g2p.body import mjcf
 
         spec = mjcf.spec(s.body.mjcf, case)
         spec.compile()

@@ -7,7 +7,7 @@ sees its limb's kinematics and outputs its limb's muscles.
 
 The quadruped's layout, ``QUADRUPED``, fixes the leg order RB, RF, LB, LF and the joint order
 thigh, shin; each leg has three muscles (indices 0, 1, 2). A body read from an MJCF file gets
-its layout from the config (``g2p.mjcf``): the model's joint and actuator names.
+its layout from the config (``g2p.body.mjcf``): the model's joint and actuator names.
 """
 
 from __future__ import annotations

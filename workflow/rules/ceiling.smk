@@ -1,6 +1,6 @@
-# The learnable-ceiling reference (g2p.ceiling) of the runs of `ceiling.seeds`: the learning
+# The learnable-ceiling reference (g2p.learning.ceiling) of the runs of `ceiling.seeds`: the learning
 # job trains it on the run's final rows (ceiling.pt, learn.smk); here its backward test, the
-# table of those tests, and per cell which limit binds, the map's form or the data (g2p.limits)
+# table of those tests, and per cell which limit binds, the map's form or the data (g2p.analysis.limits)
 # (tables/limits.parquet, limits.md). Nothing runs when `ceiling.seeds` is empty.
 
 CEILING_TARGETS = (

@@ -6,18 +6,18 @@ import sys
 from snakemake.logging import logger
 from snakemake.utils import min_version
 
-import g2p.audit as g2p_audit
-import g2p.body as g2p_body
+import g2p.analysis.audit as g2p_audit
+import g2p.body.cases as g2p_body
 import g2p.config as g2pcfg
-import g2p.mjcf as g2p_mjcf
+import g2p.body.mjcf as g2p_mjcf
 import g2p.settings as g2p_settings
-import g2p.stats as g2p_stats
+import g2p.analysis.stats as g2p_stats
 from g2p.pipeline import reporting, runlock, scheduling
 from g2p.pipeline.codehash import script_hash
 from g2p.config import ACTIVATIONS, ANNS, Configuration
 from g2p.pipeline.jobs import chunk_rule, seed_chunks
 from g2p.settings import TASKS, repeats, stage_key
-from g2p.settings import validate as validate_config
+from g2p.body.check import validate as validate_config
 from g2p.video import report_labels
 
 min_version("9.0")
@@ -52,7 +52,7 @@ CASES = sorted({c for cur in CURRICULA for c in config["curricula"][cur]})
 # `cases:`, so that a case outside the study (the default config's injured bodies, run by
 # config/injury.yaml) changes none of the study's jobs.
 STUDY_CASES = [c for c in config["cases"] if c in {*CASES, config["learn"]["scaling_case"]}]
-# What of the body the statistics need (g2p.stats.body_comparisons): its limbs and whether it
+# What of the body the statistics need (g2p.analysis.stats.body_comparisons): its limbs and whether it
 # senses touch. The quadruped has 4 and does; a body of one limb or without touch sensors has
 # the paper's comparisons it can have, the others reported as untested on it.
 _SETTINGS = g2p_settings.from_config(config)
@@ -61,7 +61,7 @@ CONFIGURATIONS = [c.name for c in _SETTINGS.study.configurations]
 # map has no affine export, so its backward test runs the net of its checkpoint, model.pt).
 MAP_FORMS = list(dict.fromkeys(c.activation for c in _SETTINGS.study.configurations))
 _LAYOUT = g2p_body.body_layout(_SETTINGS.body)
-# With more than one map form, the statistics compare the forms too (g2p.stats.map_comparisons).
+# With more than one map form, the statistics compare the forms too (g2p.analysis.stats.map_comparisons).
 BODY_FACTS = {
     "limbs": _LAYOUT.n_limbs,
     "touch": _LAYOUT.has_touch,
@@ -76,16 +76,16 @@ BEST_CONFIGURATIONS = [
     for n in (Configuration(**_BEST, activation=f).name for f in MAP_FORMS)
     if n in CONFIGURATIONS
 ]
-# The seeds whose runs get the learnable-ceiling reference (g2p.ceiling; `ceiling.seeds`).
+# The seeds whose runs get the learnable-ceiling reference (g2p.learning.ceiling; `ceiling.seeds`).
 CEILING_SEEDS = [s for s in SEEDS if s in config.get("ceiling", {}).get("seeds", [])]
-# An MJCF body's compiled model, hashed (g2p.mjcf.model_digest), and the code that reads it
-# (g2p.mjcf, which the quadruped's jobs never run): part of every job's config subset that
+# An MJCF body's compiled model, hashed (g2p.body.mjcf.model_digest), and the code that reads it
+# (g2p.body.mjcf, which the quadruped's jobs never run): part of every job's config subset that
 # holds `body`, so a changed model file or loader reruns what simulates the body. None for the
 # quadruped, whose config holds every number of it.
 _MJCF = _SETTINGS.body.mjcf
 MODEL_DIGEST = None if _MJCF is None else "-".join(
     (g2p_mjcf.model_digest(_MJCF), script_hash(g2p_mjcf.__file__).digest))
-# The cases the body audit covers (g2p.audit.audited_cases): every case of the quadruped, an
+# The cases the body audit covers (g2p.analysis.audit.audited_cases): every case of the quadruped, an
 # MJCF body's study cases only.
 AUDIT_CASES = g2p_audit.audited_cases(_SETTINGS)
 ROOT = config["results_root"]

@@ -68,7 +68,7 @@ if "injury" in config:
             "../scripts/injury_tables.py"
 
     # Kaplan-Meier per configuration and post-onset stage of the recovery times, the median
-    # and its Brookmeyer-Crowley interval (g2p.injury.survival).
+    # and its Brookmeyer-Crowley interval (g2p.analysis.injury.survival).
     rule injury_survival:
         input:
             recovery=results("injury/recovery.parquet"),

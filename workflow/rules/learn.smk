@@ -20,7 +20,7 @@ for CHUNK in SEED_CHUNKS:
             model=chunk_paths(f"{RUN}/model.pt", CHUNK),
             affine=chunk_paths(f"{RUN}/affine.npz", CHUNK),
             stages=[directory(p) for p in chunk_paths(f"{RUN}/stages", CHUNK)],
-            # the learnable-ceiling reference of the chunk's ceiling seeds (g2p.ceiling)
+            # the learnable-ceiling reference of the chunk's ceiling seeds (g2p.learning.ceiling)
             ceiling=chunk_paths(f"{RUN}/ceiling.pt", [s for s in CHUNK if s in CEILING_SEEDS]),
         params:
             seeds=CHUNK,

@@ -15,7 +15,7 @@ from g2p.pipeline.jobs import loading, log
 
 def concat_job(inputs: list[str | Path], out: str | Path, code: str | None = None) -> None:
     """Stack per-run tables into one (the user-facing table)."""
-    from g2p.stats import stack_runs
+    from g2p.analysis.stats import stack_runs
 
     frames = [io.read_parquet(p) for p in inputs]
     df = stack_runs(frames)
@@ -28,7 +28,7 @@ def _comparisons(body: Mapping | None) -> tuple:
     rule's ``body`` param: ``stats.body_comparisons``), and with ``"maps"`` the map forms of
     its configurations when they are more than the linear one (``stats.map_comparisons``);
     None: the quadruped's."""
-    from g2p.stats import COMPARISONS, body_comparisons, map_comparisons
+    from g2p.analysis.stats import COMPARISONS, body_comparisons, map_comparisons
 
     if body is None:
         return COMPARISONS, {}
@@ -38,7 +38,7 @@ def _comparisons(body: Mapping | None) -> tuple:
 
 def anova_job(forward: str | Path, backward: str | Path, out: str | Path,
               code: str | None = None, body: Mapping | None = None) -> None:
-    from g2p.stats import anova_table
+    from g2p.analysis.stats import anova_table
 
     df = anova_table(io.read_parquet(forward), io.read_parquet(backward),
                      _comparisons(body)[0])
@@ -48,7 +48,7 @@ def anova_job(forward: str | Path, backward: str | Path, out: str | Path,
 def forward_figures_job(forward: str | Path, out_dir: str | Path,
                         body: Mapping | None = None) -> list[Path]:
     with loading():
-        from g2p.figures import forward_figures
+        from g2p.analysis.figures import forward_figures
 
     Path(out_dir).mkdir(parents=True, exist_ok=True)
     return forward_figures(io.read_parquet(forward), Path(out_dir), _comparisons(body)[0])
@@ -57,7 +57,7 @@ def forward_figures_job(forward: str | Path, out_dir: str | Path,
 def backward_figures_job(backward: str | Path, anova: str | Path, out_dir: str | Path,
                          body: Mapping | None = None) -> list[Path]:
     with loading():
-        from g2p.figures import backward_figures
+        from g2p.analysis.figures import backward_figures
 
     Path(out_dir).mkdir(parents=True, exist_ok=True)
     return backward_figures(io.read_parquet(backward), io.read_parquet(anova), Path(out_dir),
@@ -66,7 +66,7 @@ def backward_figures_job(backward: str | Path, anova: str | Path, out_dir: str |
 
 def summary_job(forward: str | Path, backward: str | Path, anova: str | Path, out: str | Path,
                 meta: dict, authors: dict | None = None, body: Mapping | None = None) -> None:
-    from g2p.summary import summary_markdown
+    from g2p.analysis.summary import summary_markdown
 
     comparisons, untested = _comparisons(body)
     text = summary_markdown(io.read_parquet(forward), io.read_parquet(backward),
@@ -77,8 +77,8 @@ def summary_job(forward: str | Path, backward: str | Path, anova: str | Path, ou
 def limits_job(backward: str | Path, ceiling: str | Path, out_table: str | Path,
                out_md: str | Path, best: list[str], meta: dict,
                code: str | None = None) -> None:
-    """Which limit binds each cell (``g2p.ceiling.limits_table``) and its page."""
-    from g2p.limits import limits_markdown, limits_table
+    """Which limit binds each cell (``g2p.learning.ceiling.limits_table``) and its page."""
+    from g2p.analysis.limits import limits_markdown, limits_table
 
     bwd, ceil = io.read_parquet(backward), io.read_parquet(ceiling)
     table = limits_table(bwd, ceil)
@@ -101,7 +101,7 @@ def injury_tables_job(cfg: Mapping, forward: str | Path, backward: str | Path,
                       out_recovery_summary: str | Path, out_equivalence: str | Path,
                       out_healthy: str | Path, code: str | None = None) -> None:
     """Recovery per run and its median, the equivalence tests, the healthy-body comparison."""
-    from g2p import injury
+    from g2p.analysis import injury
 
     d = _injury_plan(cfg)
     fwd = io.read_parquet(forward)
@@ -120,7 +120,7 @@ def injury_survival_job(cfg: Mapping, recovery: str | Path, out: str | Path,
                         code: str | None = None) -> None:
     """The attempts to recover as survival curves: Kaplan-Meier per configuration and
     post-onset stage, the median and its Brookmeyer-Crowley 1 - alpha interval."""
-    from g2p import injury
+    from g2p.analysis import injury
 
     d = _injury_plan(cfg)
     surv = injury.survival(io.read_parquet(recovery), d.alpha)
@@ -132,7 +132,7 @@ def injury_survival_job(cfg: Mapping, recovery: str | Path, out: str | Path,
 def injury_survival_figures_job(survival: str | Path, tasks: list[str],
                                 out_stems: list[str | Path]) -> None:
     with loading():
-        from g2p.figures import injury_survival_figure
+        from g2p.analysis.figures import injury_survival_figure
 
     surv = io.read_parquet(survival)
     for task, stem in zip(tasks, out_stems, strict=True):
@@ -141,7 +141,7 @@ def injury_survival_figures_job(survival: str | Path, tasks: list[str],
 
 def injury_figures_job(cfg: Mapping, forward: str | Path, tasks: list[str],
                        out_stems: list[str | Path]) -> None:
-    from g2p.figures import injury_forward_figure
+    from g2p.analysis.figures import injury_forward_figure
 
     d = _injury_plan(cfg)
     fwd = io.read_parquet(forward)
@@ -152,7 +152,7 @@ def injury_figures_job(cfg: Mapping, forward: str | Path, tasks: list[str],
 def injury_summary_job(cfg: Mapping, recovery_summary: str | Path, equivalence: str | Path,
                        healthy: str | Path, survival: str | Path, out: str | Path,
                        meta: dict) -> None:
-    from g2p.injury import summary_markdown
+    from g2p.analysis.injury import summary_markdown
 
     d = _injury_plan(cfg)
     io.write_text(out, summary_markdown(io.read_parquet(recovery_summary),
@@ -167,7 +167,7 @@ def injury_summary_job(cfg: Mapping, recovery_summary: str | Path, equivalence: 
 def replication_job(cfg: Mapping, backward: str | Path, out_table: str | Path,
                     out_md: str | Path, meta: dict, code: str | None = None) -> None:
     """Our median per cell with its bootstrap interval beside the authors' (``paper``)."""
-    from g2p.replication import replication_markdown, replication_table
+    from g2p.analysis.replication import replication_markdown, replication_table
 
     paper = settings.from_config(cfg).paper
     r = paper.replication

@@ -127,9 +127,9 @@ def _labels(curriculum: str, task: str, conf: Configuration, seed: int) -> dict:
 def babble_job(cfg: Mapping, case: str, seed: int, out: str | Path, repeat: int = 0,
                code: str | None = None) -> None:
     """A case's babbling; ``repeat`` > 0: that of its repeat-th repetition in a curriculum."""
-    from g2p.babble import babble
-    from g2p.body import load_case
-    from g2p.trial import write_trial
+    from g2p.body.cases import load_case
+    from g2p.body.trial import write_trial
+    from g2p.learning.babble import babble
 
     s = settings.from_config(cfg)
     t0 = time.perf_counter()
@@ -143,8 +143,8 @@ def babble_job(cfg: Mapping, case: str, seed: int, out: str | Path, repeat: int 
 
 def scaling_babble_job(cfg: Mapping, curriculum: str, seed: int, out: str | Path,
                        code: str | None = None) -> None:
-    from g2p.babble import scaling_babble
-    from g2p.trial import write_trial
+    from g2p.body.trial import write_trial
+    from g2p.learning.babble import scaling_babble
 
     s = settings.from_config(cfg)
     trial = scaling_babble(s, curriculum, seed)
@@ -167,18 +167,18 @@ def learn_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed
     errors written as the stage ends. Each stage's refinements: ``cfg["stage_refinements"]``
     where the workflow gave it (the injury study's budget, ``settings.stage_refinements``),
     else ``learn.refinements`` in every stage. ``out_ceiling``: where the run's
-    learnable-ceiling net goes (``g2p.ceiling``; ``cfg["ceiling"]`` where the workflow gave
+    learnable-ceiling net goes (``g2p.learning.ceiling``; ``cfg["ceiling"]`` where the workflow gave
     it: the runs of ``ceiling.seeds``)."""
     with loading():
         import torch
 
-        from g2p import learn
-        from g2p.body import body_layout
-        from g2p.checkpoint import save_checkpoint
-        from g2p.controller import save_affine
-        from g2p.net import InverseMap, to_affine
-        from g2p.tables import attempts_frame, forward_frame, kept_records
-        from g2p.trial import qpos_meta, read_trial
+        from g2p.analysis.tables import attempts_frame, forward_frame, kept_records
+        from g2p.body.cases import body_layout
+        from g2p.body.trial import qpos_meta, read_trial
+        from g2p.learning import curriculum as learn
+        from g2p.learning.checkpoint import save_checkpoint
+        from g2p.learning.controller import save_affine
+        from g2p.learning.net import InverseMap, to_affine
 
     torch.set_num_threads(1)
     s = settings.from_config(cfg)
@@ -232,7 +232,7 @@ def learn_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed
              r.timing.sim_s, r.timing.train_s)
     log_steps(r.timing.steps)
     if out_ceiling is not None:
-        from g2p.ceiling import learnable_ceiling
+        from g2p.learning.ceiling import learnable_ceiling
 
         t0 = time.perf_counter()
         net, fit = learnable_ceiling(r.data.rows, r.model.spec, r.model.scale, s.ceiling,
@@ -261,11 +261,11 @@ def backward_job(cfg: Mapping, curriculum: str, task: str, configuration: str, s
     ``affine`` gives the reference only.
     """
     with loading():
-        from g2p.body import load_case
-        from g2p.controller import load_affine
-        from g2p.perform import backward
-        from g2p.tables import attempts_frame, backward_frame, stage_backward_frame
-        from g2p.trial import qpos_meta
+        from g2p.analysis.tables import attempts_frame, backward_frame, stage_backward_frame
+        from g2p.body.cases import load_case
+        from g2p.body.trial import qpos_meta
+        from g2p.learning.controller import load_affine
+        from g2p.learning.perform import backward
 
     s = settings.from_config(cfg)
     conf = Configuration.parse(configuration)
@@ -278,8 +278,8 @@ def backward_job(cfg: Mapping, curriculum: str, task: str, configuration: str, s
         with loading():
             import torch
 
-            from g2p.checkpoint import load_checkpoint
-            from g2p.nonlinear import NetWeights
+            from g2p.learning.checkpoint import load_checkpoint
+            from g2p.learning.nonlinear import NetWeights
 
         torch.set_num_threads(1)
         net, _ = load_checkpoint(model, expect)
@@ -309,17 +309,17 @@ def backward_job(cfg: Mapping, curriculum: str, task: str, configuration: str, s
 def ceiling_backward_job(cfg: Mapping, curriculum: str, task: str, configuration: str,
                          seed: int, model: str | Path, out_errors: str | Path,
                          code: str | None = None) -> None:
-    """The learnable-ceiling net of a run (``g2p.ceiling``) on the run's backward test: the
+    """The learnable-ceiling net of a run (``g2p.learning.ceiling``) on the run's backward test: the
     same cases and targets as its map's; a diverged trial counts as NaN, as the least-squares
     reference's."""
     with loading():
         import torch
 
-        from g2p.body import load_case
-        from g2p.checkpoint import load_checkpoint
-        from g2p.nonlinear import NetWeights
-        from g2p.perform import backward
-        from g2p.tables import ceiling_frame
+        from g2p.analysis.tables import ceiling_frame
+        from g2p.body.cases import load_case
+        from g2p.learning.checkpoint import load_checkpoint
+        from g2p.learning.nonlinear import NetWeights
+        from g2p.learning.perform import backward
 
     torch.set_num_threads(1)
     s = settings.from_config(cfg)
@@ -341,7 +341,7 @@ def stage_backward_job(cfg: Mapping, curriculum: str, task: str, configuration: 
     """The backward test of the map a run had at the end of ``stage`` (same targets as the
     final map's test: they depend only on seed and case); a nonlinear net's from the stage's
     checkpoint, as its exported file says."""
-    from g2p.controller import exported_activation
+    from g2p.learning.controller import exported_activation
 
     s = settings.from_config(cfg)
     order = s.curricula[curriculum]
@@ -359,9 +359,9 @@ def stage_backward_job(cfg: Mapping, curriculum: str, task: str, configuration: 
 
 def audit_case_job(cfg: Mapping, case: str, out_row: str | Path, out_postures: str | Path,
                    code: str | None = None) -> None:
-    from g2p import audit
-    from g2p.babble import n_steps
-    from g2p.body import load_case
+    from g2p.analysis import audit
+    from g2p.body.cases import load_case
+    from g2p.learning.babble import n_steps
 
     s = settings.from_config(cfg)
     body = load_case(s, case)
@@ -386,7 +386,7 @@ def audit_case_job(cfg: Mapping, case: str, out_row: str | Path, out_postures: s
 def audit_job(cfg: Mapping, rows: list[str | Path], postures: list[str | Path],
               out_table: str | Path, out_figure: str | Path, code: str | None = None) -> None:
     with loading():
-        from g2p.figures import audit_figure
+        from g2p.analysis.figures import audit_figure
 
     s = settings.from_config(cfg)
     table = pl.concat([io.read_parquet(p) for p in rows])

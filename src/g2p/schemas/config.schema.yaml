@@ -212,7 +212,7 @@ properties:
       mjcf:
         description: >-
           a body read from an MJCF file instead of the parametric quadruped (null: the
-          quadruped); its own timestep, integrator and gravity are kept (g2p.mjcf)
+          quadruped); its own timestep, integrator and gravity are kept (g2p.body.mjcf)
         type: [object, "null"]
         additionalProperties: false
         required: [model, name]

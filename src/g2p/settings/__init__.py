@@ -16,7 +16,6 @@ Library use: ``g2p.settings.load("config/config.yaml", "my.yaml")``.
 from __future__ import annotations
 
 import dataclasses
-import importlib
 import types
 import typing
 from collections.abc import Mapping, Sequence
@@ -295,28 +294,11 @@ def load(*paths: str | Path) -> Settings:
 
 def validate(cfg: dict) -> dict:
     """``config.validate``, then the checks that read the typed settings (the injury study's
-    plan, an MJCF body against its model); return ``cfg`` unchanged. The workflow's one
-    validation, before any job runs."""
-    # Not an import statement: the code hash follows those (function-level ones too), and
-    # every job imports this package but none runs ``validate`` (the workflow does, once);
-    # a static import would make every job's code, tables and figures included, depend on
-    # g2p.mjcf and MuJoCo. Here, too, because g2p.mjcf imports this package's dataclasses.
-    mjcf = importlib.import_module("g2p.mjcf")
+    plan); return ``cfg`` unchanged. An MJCF body is checked against its model by
+    ``g2p.body.check.validate`` (the workflow's one validation, before any job runs), and
+    again when a case of it is compiled."""
     config.validate(cfg)
     if "injury" in cfg:
         s = from_config({k: cfg[k] for k in ("injury", "curricula", "cases")})
         injury_plan(s.injury, s.curricula, s.cases)
-    s = from_config({k: cfg[k] for k in ("body", "cases", "task", "curricula", "study",
-                                         "learn")})
-    study_cases = [c for name in s.study.curricula for c in s.curricula[name]]
-    if s.body.mjcf is not None and s.learn.scaling_case not in study_cases:
-        try:  # a case only the scaling babbling runs: the key to change is learn.scaling_case
-            mjcf.check(s.body, s.cases, s.task, [s.learn.scaling_case], ())
-        except ConfigError as err:
-            raise ConfigError(f"config key 'learn.scaling_case': case "
-                              f"{s.learn.scaling_case!r} cannot run on this body ({err}); "
-                              f"allowed: one of the study's cases {sorted(set(study_cases))}"
-                              ) from None
-    mjcf.check(s.body, s.cases, s.task, [*study_cases, s.learn.scaling_case],
-               s.study.configurations)
     return cfg

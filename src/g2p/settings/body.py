@@ -144,7 +144,7 @@ class MjcfLoad:
 
 @dataclass(frozen=True)
 class MjcfBody:
-    """A body read from an MJCF file (``body.mjcf``, ``g2p.mjcf``) instead of the quadruped.
+    """A body read from an MJCF file (``body.mjcf``, ``g2p.body.mjcf``) instead of the quadruped.
 
     ``model`` is a path, or ``"<installed package>:<path inside it>"`` such as
     ``"myo_sim:models/legacy/finger/myofinger_v0.xml"``. Hashable (cases are cached): the
@@ -184,7 +184,7 @@ class BodySettings:
     contact: Contact
     leg: Leg
     muscle: Muscle
-    mjcf: MjcfBody | None = None  # None: the parametric quadruped above; set: g2p.mjcf's body
+    mjcf: MjcfBody | None = None  # None: the parametric quadruped above; set: g2p.body.mjcf's body
 
 
 @dataclass(frozen=True)

@@ -116,7 +116,7 @@ class Ann:
 
 @dataclass(frozen=True)
 class Ceiling:
-    """The learnable-ceiling reference (``g2p.ceiling``): of the runs of ``seeds``, a
+    """The learnable-ceiling reference (``g2p.learning.ceiling``): of the runs of ``seeds``, a
     nonlinear net of ``hidden_units`` trained on the run's final rows until its validation
     loss stops falling, at most ``max_epochs``."""
 

@@ -47,16 +47,18 @@ from mujoco import rollout
 
 from g2p import config as cfg_mod
 from g2p import settings
-from g2p.audit import audit_steps, audited_cases
-from g2p.babble import n_steps
-from g2p.body import Body, body_layout, load_case
-from g2p.closed_loop import run_affine, run_nonlinear
-from g2p.controller import AffineController
+from g2p.analysis.audit import audit_steps, audited_cases
+from g2p.body import check
+from g2p.body.cases import body_layout, load_case
+from g2p.body.model import Body
+from g2p.body.sim import Controller, Trial, initial_state, run_closed_loop
+from g2p.learning.babble import n_steps
+from g2p.learning.closed_loop import run_affine, run_nonlinear
+from g2p.learning.controller import AffineController
+from g2p.learning.nonlinear import ACTIVATION_CODES, NetWeights, NonlinearController
+from g2p.learning.tasks import desired
 from g2p.names import Layout
-from g2p.nonlinear import ACTIVATION_CODES, NetWeights, NonlinearController
 from g2p.settings import Settings
-from g2p.sim import Controller, Trial, initial_state, run_closed_loop
-from g2p.tasks import desired
 
 STUDY_CORES = 2  # what `snakemake --cores 2` (Makefile) gives the study
 
@@ -71,7 +73,7 @@ def study_steps(s: Settings) -> dict[str, int]:
         steps[case] += seeds * babble  # shared by every run of the seed
     steps[s.learn.scaling_case] += len(s.study.curricula) * seeds * babble
     runs = len(s.study.configurations) * seeds  # per curriculum and task
-    # the runs whose learnable ceiling is tested backward too (g2p.ceiling)
+    # the runs whose learnable ceiling is tested backward too (g2p.learning.ceiling)
     ceiling = (len(s.study.configurations) * len(set(s.ceiling.seeds) & set(s.seeds))
                if isinstance(s.ceiling, settings.Ceiling) else 0)
     for cur in s.study.curricula:
@@ -187,7 +189,7 @@ def bench_loop(s: Settings, case: str = "floor", n_steps: int = 4000, repeats: i
     (medians of interleaved repeats): ``bare_us`` MuJoCo's C rollout; ``replay_us`` the same
     controls replayed through ``run_closed_loop`` (its Python step loop, the touch copy, the
     state read and the trial's arrays, with a controller that only copies a row); ``closed_us``
-    the study's loop, compiled with its affine controller (``g2p.closed_loop``);
+    the study's loop, compiled with its affine controller (``g2p.learning.closed_loop``);
     ``python_closed_us`` the same controller's ``step`` called from the Python loop;
     ``controller_us`` that ``step`` alone on the recorded angles and touch. The replay and
     the Python loop must give the compiled loop's trial bit for bit (the same physics work),
@@ -238,7 +240,7 @@ def _bench_net(s: Settings, b: Body, n: int, activation: str, ann: str) -> NetWe
     cyclical task, the output biases 0.5 (the affine bench map's bias)."""
     import torch
 
-    from g2p.net import InverseMap, NetSpec, input_scale
+    from g2p.learning.net import InverseMap, NetSpec, input_scale
 
     a = s.ann.of(activation)
     spec = NetSpec(ann=ann, tactile=True, hidden_single=a.hidden_single,
@@ -357,7 +359,7 @@ def bench_learn(s: Settings, seed: int = 0) -> dict:
     """One curriculum in process, then the bare ``mj_step`` time of its cases (same run)."""
     import torch
 
-    from g2p.learn import run_curriculum
+    from g2p.learning.curriculum import run_curriculum
 
     torch.set_num_threads(1)
     conf = cfg_mod.Configuration(feedback=True, tactile=True, ann="multi")
@@ -382,7 +384,7 @@ def _replay_floor_s(s: Settings, curriculum: str, seed: int, r) -> float:
     babblings, made again from their seeds, its attempts and backward tests) replayed open
     loop on the controls it applied, so each step is priced at its own physics (a babbling
     step makes costlier contacts than a task step). Checked against the run's step count."""
-    from g2p.babble import babble, scaling_babble
+    from g2p.learning.babble import babble, scaling_babble
 
     bodies = {c: load_case(s, c) for c in r.timing.steps}
     trials = [(s.learn.scaling_case, scaling_babble(s, curriculum, seed))]
@@ -421,7 +423,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.repeats is not None and (args.learn or args.repeats < 1):
         ap.error("--repeats: a positive number, not with --learn")
     repeats = {} if args.repeats is None else {"repeats": args.repeats}
-    s = settings.load(*args.config)
+    s = check.load(*args.config)
     for flag, case in (("--loop", args.loop), ("--map", args.map)):
         if case is not None and case not in s.cases:
             ap.error(f"{flag}: no case {case!r} in the config (cases: {', '.join(s.cases)})")

@@ -21,8 +21,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from g2p import settings as settings_mod
-from g2p.audit import audit_case, leg_coverage
-from g2p.body import load_case
+from g2p.analysis.audit import audit_case, leg_coverage
+from g2p.body.cases import load_case
 from g2p.settings import Cyclical, JointBox, Settings
 
 

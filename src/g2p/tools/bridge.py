@@ -92,10 +92,11 @@ def _stored_babblings(s, curriculum: str, seed: int) -> tuple[dict, object]:
     babbling through its Parquet file (float32 columns), so a row's runs are the pipeline's."""
     import tempfile
 
-    from g2p import learn, settings
-    from g2p.babble import babble, scaling_babble
-    from g2p.body import body_layout, load_case
-    from g2p.trial import read_trial, write_trial
+    from g2p import settings
+    from g2p.body.cases import body_layout, load_case
+    from g2p.body.trial import read_trial, write_trial
+    from g2p.learning import curriculum as learn
+    from g2p.learning.babble import babble, scaling_babble
 
     def stored(trial, case: str, tmp: Path):
         path = tmp / f"{case}.parquet"
@@ -120,7 +121,7 @@ def _run(task: tuple) -> list[dict]:
 
     from g2p import settings
     from g2p.config import Configuration
-    from g2p.learn import run_curriculum
+    from g2p.learning.curriculum import run_curriculum
 
     torch.set_num_threads(1)
     s = settings.from_config(cfg)
@@ -143,7 +144,7 @@ def run(out: str | Path, base_files: Sequence[str] = BASE,
     """Every row's runs; writes and returns the long table (one row per row, seed and case)."""
     from concurrent.futures import ProcessPoolExecutor
 
-    from g2p import io, settings
+    from g2p import io
     from g2p.config import ConfigError, config_hash, load
 
     base, preset = load(*base_files), load(*preset_files)
@@ -152,7 +153,7 @@ def run(out: str | Path, base_files: Sequence[str] = BASE,
     for row in every:
         cfg = switched(preset, base, row.keys)
         try:
-            settings.validate(cfg)
+            check.validate(cfg)
         except ConfigError as e:
             records.append({"row": row.name, "seed": None, "case": None, "rmse_rad": None,
                             "lsq_rmse_rad": None, "error": str(e)})

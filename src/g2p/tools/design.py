@@ -31,10 +31,11 @@ from typing import TYPE_CHECKING
 import polars as pl
 
 from g2p import settings
+from g2p.body import check
 from g2p.config import Configuration
 
 if TYPE_CHECKING:
-    from g2p.learn import CurriculumResult
+    from g2p.learning.curriculum import CurriculumResult
 
 #: Audit thresholds of the body (docs/body.md), unchanged for the paper's task box.
 MIN_STATIC_COVERAGE = 0.5
@@ -49,18 +50,18 @@ def _learn_best(paths: tuple[str, ...], task: str, seed: int
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     import torch
 
-    from g2p.learn import run_curriculum
+    from g2p.learning.curriculum import run_curriculum
 
     torch.set_num_threads(1)
-    s = settings.load(*paths)
+    s = check.load(*paths)
     conf = Configuration(feedback=True, tactile=True, ann="multi", activation=s.ann.activation)
     return s, run_curriculum(s, "E2H", task, conf, seed)
 
 
 def screen_candidate(paths: tuple[str, ...], seed: int) -> dict:
     """Audit every case and learn one curriculum (best configuration) for one candidate."""
-    from g2p import audit
-    from g2p.body import load_case
+    from g2p.analysis import audit
+    from g2p.body.cases import load_case
 
     s, r = _learn_best(paths, "cyclical", seed)
     out: dict = {"candidate": Path(paths[-1]).stem, "seed": seed, "audit": {}}

@@ -23,9 +23,9 @@ import numpy as np
 import polars as pl
 
 from g2p import io
+from g2p.body.trial import QPOS_META_KEY, frame_qpos
 from g2p.names import LEGS, Layout, Limb
 from g2p.settings import Render, Settings
-from g2p.trial import QPOS_META_KEY, frame_qpos
 
 #: Debian packages each ``MUJOCO_GL`` backend needs (``egl`` is the default here).
 GL_PACKAGES = {
@@ -155,7 +155,7 @@ def render_model(settings: Settings, case: str):
     camera tracks the torso, the pairs plot one leg); a body from an MJCF file has none yet."""
     import mujoco
 
-    from g2p.body import case_mjcf
+    from g2p.body.quadruped import case_mjcf
     from g2p.config import ConfigError
 
     if settings.body.mjcf is not None:
@@ -195,7 +195,7 @@ class Recording:
         """The study's error (RMSE over 8 joints, last ``error_window``), degrees."""
         if self.qdes is None:
             return None
-        from g2p.metrics import rmse
+        from g2p.learning.metrics import rmse
 
         return math.degrees(rmse(self.qdes, self.q, error_window))
 

@@ -14,12 +14,12 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import polars as pl
 
-from g2p.babble import babble_activations, n_steps
-from g2p.body import Body
+from g2p.body.model import Body
+from g2p.body.sim import hold_postures, run_open_loop
+from g2p.learning.babble import babble_activations, n_steps
+from g2p.learning.tasks import joint_boxes
 from g2p.names import Layout
 from g2p.settings import Audit, Babble, Cyclical, Injury, Settings
-from g2p.sim import hold_postures, run_open_loop
-from g2p.tasks import joint_boxes
 
 
 @dataclass(frozen=True)

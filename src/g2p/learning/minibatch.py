@@ -5,8 +5,8 @@ epoch) a curriculum makes ~500k minibatch steps, and numpy's per-step overhead (
 float32 Gram matrix, small matmuls and Adam on a few hundred weights, each a separate call)
 dominated the run. ``row_epoch`` does one epoch in one numba loop: per minibatch it gathers
 each group's moments straight from the batch's rows, takes its loss and exact gradient from
-them (the math of ``g2p.training._moment_sse_and_grads``) and the Adam step written in
-``g2p.training.train_rows`` (torch.optim.Adam's formula).
+them (the math of ``g2p.learning.training._moment_sse_and_grads``) and the Adam step written in
+``g2p.learning.training.train_rows`` (torch.optim.Adam's formula).
 
 The moments are summed in float64 from the float32 rows (the numpy path summed a float32
 Gram matrix), and the small products sum in another order than numpy's, so with

@@ -1,7 +1,7 @@
 """Which limit binds a cell: the map's form or the data (the two references side by side).
 
 Per cell (task, curriculum, configuration, case), on the seeds the learnable ceiling ran
-(``g2p.ceiling``): G2P's mean backward error, the least-squares affine map's and the
+(``g2p.learning.ceiling``): G2P's mean backward error, the least-squares affine map's and the
 ceiling's. When the ceiling tracks clearly better than the least-squares map, the affine
 form limits the paper's net; when it does not, the rows (what babbling and the attempts
 explored) do.
@@ -13,8 +13,8 @@ import math
 
 import polars as pl
 
-from g2p.stats import CASE_ORDER
-from g2p.tables import configuration_name
+from g2p.analysis.stats import CASE_ORDER
+from g2p.analysis.tables import configuration_name
 
 #: A reference "clearly" better than another: at most this fraction of its error (10 %, the
 #: study's other margins), in the mean over the ceiling's seeds.

@@ -23,7 +23,8 @@ stage's checkpoint), as plain functions over polars frames:
   verdict can be told apart from what further stages on a healthy body do anyway.
 
 Runs are grouped by configuration, and by the map's form too when the tables have it (an
-``activation`` column: a study with nonlinear maps, ``g2p.stats.stack_runs``): every output then
+``activation`` column: a study with nonlinear maps, ``g2p.analysis.stats.stack_runs``): every
+output then
 carries ``activation`` after ``ann``; a study of linear maps only keeps the columns it had.
 
 No simulator, no torch: the job starts fast.
@@ -39,10 +40,11 @@ import numpy as np
 import polars as pl
 from scipy import stats as sps
 
+from g2p.analysis.stats import config_cols
+from g2p.analysis.survival import kaplan_meier, km_median, median_interval
+from g2p.analysis.tables import labelled
 from g2p.config import Configuration
 from g2p.settings import InjuryPlan
-from g2p.stats import config_cols
-from g2p.tables import labelled
 
 #: Columns naming one configuration within a task and curriculum (with ``activation`` after
 #: ``ann`` where a table has the map's form: ``run_keys``).
@@ -117,30 +119,6 @@ def recovery(forward: pl.DataFrame, d: InjuryPlan) -> pl.DataFrame:
     return out.select(list(schema)).cast(schema).sort([*runs, "stage"])
 
 
-#: One half, and the rounding of a Kaplan-Meier product of a few hundred factors: a fraction
-#: of seeds is at least 1/n away from 1/2 unless it is 1/2.
-HALF = 0.5 + 1e-9
-
-
-def km_median(times: np.ndarray, recovered: np.ndarray) -> float | None:
-    """Kaplan-Meier median time to recovery: the first time by which the estimated fraction
-    not yet recovered is at most one half; None when it never is (too many censored).
-
-    ``times`` is the recovery time, or the censoring time where ``recovered`` is false. A
-    fraction of exactly one half (7 of 14 seeds) counts as reached, whatever the rounding of
-    the product (``HALF``).
-    """
-    times, recovered = np.asarray(times, float), np.asarray(recovered, bool)
-    surv = 1.0
-    for t in np.unique(times[recovered]):
-        at_risk = np.sum(times >= t)
-        events = np.sum((times == t) & recovered)
-        surv *= 1.0 - events / at_risk
-        if surv <= HALF:
-            return float(t)
-    return None
-
-
 
 RECOVERY_SUMMARY_SCHEMA: dict[str, pl.DataType] = {
     "curriculum": pl.String(), "task": pl.String(), "feedback": pl.Boolean(),
@@ -167,64 +145,6 @@ def recovery_summary(rec: pl.DataFrame) -> pl.DataFrame:
 
 
 # --- survival: attempts to recover ---------------------------------------------------------------
-
-@dataclass(frozen=True)
-class KaplanMeier:
-    """The Kaplan-Meier estimate at each distinct event time: ``at_risk`` (times >= t),
-    ``events`` (recovered at t), ``survival`` (the fraction not yet recovered just after t)
-    and Greenwood's standard error of it, ``se``."""
-
-    times: np.ndarray
-    at_risk: np.ndarray
-    events: np.ndarray
-    survival: np.ndarray
-    se: np.ndarray
-
-
-def kaplan_meier(times: np.ndarray, recovered: np.ndarray) -> KaplanMeier:
-    """The Kaplan-Meier curve of recovery times (censoring times where ``recovered`` is false;
-    a seed censored at t is still at risk at t) with Greenwood's variance,
-    Var S(t) = S(t)^2 sum_{t_j <= t} d_j / (n_j (n_j - d_j)); where S(t) = 0 the variance is 0.
-    """
-    times, recovered = np.asarray(times, float), np.asarray(recovered, bool)
-    ev = np.unique(times[recovered])
-    n = np.array([np.sum(times >= t) for t in ev], dtype=float)
-    d = np.array([np.sum((times == t) & recovered) for t in ev], dtype=float)
-    surv = np.cumprod(1.0 - d / n) if ev.size else np.zeros(0)
-    # where every seed at risk recovers (n = d) S drops to 0 for good, and so does its se
-    greenwood = np.cumsum(np.where(n > d, d / (n * np.maximum(n - d, 1.0)), 0.0))
-    se = np.where(surv > 0, surv * np.sqrt(greenwood), 0.0)
-    return KaplanMeier(ev, n.astype(int), d.astype(int), surv, se)
-
-
-def median_interval(times: np.ndarray, recovered: np.ndarray, alpha: float = 0.05
-                    ) -> tuple[float | None, float | None, float | None]:
-    """The Kaplan-Meier median time to recovery and its Brookmeyer-Crowley interval.
-
-    Brookmeyer R, Crowley J (1982), "A confidence interval for the median survival time",
-    Biometrics 38(1):29-41: the interval is the set of times t at which the pointwise test
-    of S(t) = 1/2 is not rejected at level ``alpha``, here the plain (untransformed) test
-    |S(t) - 1/2| <= z_{1 - alpha/2} se(t) with Greenwood's se (``kaplan_meier``). S steps
-    only at event times, so the set is a union of steps [t_j, t_{j+1}); reported is its
-    closure: the first event time in it and the first event time after its last step (the
-    convention of SAS's LIFETEST and statsmodels' ``quantile_ci``). Returns (median, low,
-    high); None for a value past the follow-up: a median never reached (S > 1/2 at the last
-    time), a set whose last step lasts to the end of follow-up (high), or no step in it
-    before the end (low). When S jumps across 1/2 at one event time t with the test
-    rejected on both sides (heavy ties, as when most seeds recover at the same refinement)
-    the set is empty and the interval is that time, (t, t, t).
-    """
-    km = kaplan_meier(times, recovered)
-    median = km_median(times, recovered)
-    z = float(sps.norm.ppf(1.0 - alpha / 2.0))
-    inside = np.flatnonzero(np.abs(km.survival - 0.5) <= z * km.se)
-    if not inside.size:
-        return median, median, median
-    low = float(km.times[inside[0]])
-    last = inside[-1]
-    high = float(km.times[last + 1]) if last + 1 < km.times.size else None
-    return median, low, high
-
 
 SURVIVAL_SCHEMA: dict[str, pl.DataType] = {
     "curriculum": pl.String(), "task": pl.String(), "feedback": pl.Boolean(),

@@ -3,13 +3,14 @@
 The map is a multilayer perceptron with one hidden layer. Its activations
 (``NetSpec.activation``) are the identity in the paper (``linear``), so the whole net is affine
 and runs as its affine export (``to_affine``); ``tanh`` and ``logistic`` make it a nonlinear map,
-which runs as the net itself (``g2p.nonlinear``). Three architectures (``NetSpec.ann``) share
+which runs as the net itself (``g2p.learning.nonlinear``). Three architectures (``NetSpec.ann``)
+share
 one batched module of G groups: ``single`` (one net over all limbs, G=1), ``multi`` (one net
 per limb: the quadruped's four legs, G=4) and ``hybrid`` (per-limb nets that also see the
 touch of every limb). The limbs, their joints and muscles are the body's ``Layout``
 (``NetSpec.layout``). Every group has the same input and output width, so the four per-leg
 nets are trained together by batched matrix products instead of a Python loop over legs.
-Training is ``g2p.training``; the saved form, ``g2p.checkpoint``.
+Training is ``g2p.learning.training``; the saved form, ``g2p.learning.checkpoint``.
 
 Reproducibility: all randomness comes from ``torch.Generator`` objects seeded by explicit
 arguments; nothing global is seeded or read.
@@ -210,7 +211,7 @@ def grouped_forward(xg: torch.Tensor, w1: torch.Tensor, b1: torch.Tensor, w2: to
                     b2: torch.Tensor, activation: str) -> torch.Tensor:
     """(G, B, n_in) scaled inputs -> (G, B, n_out): h = act(x W1 + b1), y = h W2 + b2, in the
     weights' dtype. The nonlinear nets' forward pass, in the module (float32) and in training
-    (float64, ``g2p.training``), with autograd's gradient through it."""
+    (float64, ``g2p.learning.training``), with autograd's gradient through it."""
     h = hidden_activation(torch.bmm(xg, w1) + b1.unsqueeze(1), activation)
     return torch.bmm(h, w2) + b2.unsqueeze(1)
 
@@ -254,7 +255,7 @@ def to_affine(model: InverseMap) -> tuple[np.ndarray, np.ndarray]:
     """
     if not model.spec.linear:
         raise ValueError(f"a net with {model.spec.activation!r} activations is not affine; "
-                         "it runs as itself (g2p.nonlinear)")
+                         "it runs as itself (g2p.learning.nonlinear)")
     w1 = model.w1.detach().double().numpy()
     b1 = model.b1.detach().double().numpy()
     w2 = model.w2.detach().double().numpy()

@@ -4,7 +4,7 @@ The least-squares reference is the best affine map of a run's final rows; this o
 what a map of free form learns from the same rows: one hidden layer of ``hidden_units``
 (split evenly over a per-leg structure's nets), trained from fresh weights until its
 validation loss stops falling (``ann.patience``), at most ``max_epochs``, then run through the
-same backward test. Between the two a cell says which limit binds (``g2p.limits``).
+same backward test. Between the two a cell says which limit binds (``g2p.analysis.limits``).
 """
 
 from __future__ import annotations
@@ -13,9 +13,9 @@ import numpy as np
 import torch
 
 from g2p.config import Configuration, rng
-from g2p.net import InverseMap, NetSpec
+from g2p.learning.net import InverseMap, NetSpec
+from g2p.learning.training import TrainParams, TrainResult, train_rows
 from g2p.settings import Ann, Ceiling
-from g2p.training import TrainParams, TrainResult, train_rows
 
 
 def ceiling_spec(spec: NetSpec, ceiling: Ceiling) -> NetSpec:

@@ -10,8 +10,8 @@ from pathlib import Path
 import torch
 
 from g2p.io import atomic_write
+from g2p.learning.net import AdamState, InverseMap, NetSpec
 from g2p.names import Layout
-from g2p.net import AdamState, InverseMap, NetSpec
 
 CHECKPOINT_FORMAT = "g2p-inverse-map"
 CHECKPOINT_VERSION = 1

@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from g2p.net import NetSpec, group_indices
-from g2p.training import row_width
+from g2p.learning.moments import row_width
+from g2p.learning.net import NetSpec, group_indices
 
 
 def row_moments(rows: torch.Tensor) -> np.ndarray:

@@ -6,7 +6,7 @@ RF with LB) move in phase and the two diagonal pairs half a cycle apart, like a 
 its range, shared by all four legs, smoothed by a short moving average.
 Desired velocities and accelerations are numerical derivatives of the positions.
 
-A body read from an MJCF file (``g2p.mjcf``) has no thighs and shins: its task gives each
+A body read from an MJCF file (``g2p.body.mjcf``) has no thighs and shins: its task gives each
 joint its own box (``task.<task>.joints``) and, for the cyclical task, its own phase lag; each
 joint then draws its own p2p targets, in layout order.
 """
@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from g2p.babble import n_steps
+from g2p.learning.babble import n_steps
 from g2p.names import Layout
 from g2p.settings import P2P, TASKS, Cyclical, Task
 

@@ -16,119 +16,21 @@ parts and wrapping cylinders collide with the floor: what the authors' published
 
 from __future__ import annotations
 
-import importlib
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
-from functools import cached_property, lru_cache
+from functools import lru_cache
 
 import mujoco
 import numpy as np
 
-from g2p.names import LEGS, MUSCLES_PER_LEG, N_LEGS, QUADRUPED, Layout
-from g2p.settings import BodySettings, Case, Injury, LimbPose, Settings, TouchSite
+from g2p.body.model import Body
+from g2p.names import LEGS, MUSCLES_PER_LEG, N_LEGS, QUADRUPED
+from g2p.settings import BodySettings, Case, Injury, LimbPose, TouchSite
 
 # Legs: name -> (sign of x of the hip, sign of y of the hip). Right is -y, back is -x.
 _LEG_SIGNS = {"rb": (-1, -1), "rf": (1, -1), "lb": (-1, 1), "lf": (1, 1)}
 _VISUAL_TYPES = {"neck": "capsule", "head": "ellipsoid", "tail": "capsule"}
 _ROOT_JOINTS = (("rootx", "slide", "1 0 0"), ("rootz", "slide", "0 0 1"),
                 ("root_pitch", "hinge", "0 1 0"), ("root_roll", "hinge", "1 0 0"))
-
-
-@dataclass(frozen=True)
-class Body:
-    """A compiled case: the MuJoCo model and where its state lives, resolved once.
-
-    The accessors read rows of MuJoCo's state vector (``mjSTATE_TIME | QPOS | QVEL | ACT``,
-    the layout of ``sim`` and ``mujoco.rollout``) through slices computed here, so the step
-    loop and the trial records never index by hand. ``layout`` names the controlled joints
-    (consecutive in ``qpos`` from ``qpos_start``, in layout order), the muscles (the model's
-    actuators, in order) and the touch sensors (consecutive in ``sensordata`` from
-    ``touch_start``); the quadruped's comes from ``build``, an MJCF body's from ``g2p.mjcf``.
-    """
-
-    case: str
-    model: mujoco.MjModel
-    qpos_start: int  # controlled joints occupy qpos[qpos_start : qpos_start + n_joints]
-    qvel_start: int
-    mass_kg: float
-    layout: Layout
-    touch_start: int = 0  # touch readings occupy sensordata[touch_start : + n_touch]
-    free_root: bool | None = None  # the root is free (None: it is when qpos_start > 0)
-
-    @property
-    def dt(self) -> float:
-        return float(self.model.opt.timestep)
-
-    @property
-    def on_floor(self) -> bool:
-        """The root is free (the body stands on the floor), not fixed in the air."""
-        return self.qpos_start > 0 if self.free_root is None else self.free_root
-
-    @property
-    def start_height(self) -> float:
-        """Height of the torso centre at the initial state (root slide z = 0)."""
-        return float(self.model.body_pos[self.model.body("torso").id][2])
-
-    @cached_property
-    def qpos_legs(self) -> slice:
-        """The controlled joint angles in ``MjData.qpos``, layout order."""
-        return slice(self.qpos_start, self.qpos_start + self.layout.n_joints)
-
-    @cached_property
-    def touch(self) -> slice:
-        """The touch readings in ``MjData.sensordata``, layout limb order (empty: none)."""
-        return slice(self.touch_start, self.touch_start + self.layout.n_touch)
-
-    @cached_property
-    def ctrl_range(self) -> tuple[np.ndarray, np.ndarray]:
-        """Each muscle's control range (low, high), as MuJoCo clips the controls."""
-        r = np.asarray(self.model.actuator_ctrlrange, dtype=np.float64)
-        return r[:, 0].copy(), r[:, 1].copy()
-
-    @cached_property
-    def _state_q(self) -> slice:
-        return slice(1 + self.qpos_start, 1 + self.qpos_start + self.layout.n_joints)
-
-    @cached_property
-    def _state_dq(self) -> slice:
-        start = 1 + self.model.nq + self.qvel_start
-        return slice(start, start + self.layout.n_joints)
-
-    @cached_property
-    def _state_z(self) -> int | None:
-        return 1 + int(self.model.joint("rootz").qposadr[0]) if self.on_floor else None
-
-    @cached_property
-    def qpos_joints(self) -> tuple[str, ...]:
-        """The joint each index of ``MjData.qpos`` belongs to (``name[k]`` for a joint with
-        several coordinates, e.g. a free joint; here every joint is a hinge or a slide)."""
-        m = self.model
-        names = [""] * m.nq
-        for j in range(m.njnt):
-            start = int(m.jnt_qposadr[j])
-            end = int(m.jnt_qposadr[j + 1]) if j + 1 < m.njnt else m.nq
-            name = m.joint(j).name
-            for k in range(start, end):
-                names[k] = name if end - start == 1 else f"{name}[{k - start}]"
-        return tuple(names)
-
-    def qpos(self, states: np.ndarray) -> np.ndarray:
-        """(..., nq) the full generalized position of state rows (root and legs)."""
-        return states[..., 1 : 1 + self.model.nq]
-
-    def leg_angles(self, states: np.ndarray) -> np.ndarray:
-        """(..., n_joints) controlled joint angles of state rows (..., state size)."""
-        return states[..., self._state_q]
-
-    def leg_velocities(self, states: np.ndarray) -> np.ndarray:
-        """(..., n_joints) controlled joint velocities of state rows."""
-        return states[..., self._state_dq]
-
-    def torso_height(self, states: np.ndarray) -> np.ndarray:
-        """(...,) height of the torso centre of state rows (0 where the root is fixed)."""
-        if self._state_z is None:
-            return np.zeros(states.shape[:-1])
-        return self.start_height + states[..., self._state_z]
 
 
 # --- MJCF ---------------------------------------------------------------------------------------
@@ -391,26 +293,3 @@ def build(body: BodySettings, case: Case) -> Body:
     mass = float(model.body_subtreemass[model.body("torso").id])
     return Body(case=case.name, model=model, qpos_start=qstart, qvel_start=qstart, mass_kg=mass,
                 layout=QUADRUPED)
-
-
-def load_case(settings: Settings, case: str) -> Body:
-    """The compiled body of the case named ``case`` (unknown names raise, listing the known):
-    the quadruped from its parametric description, or the user's MJCF model (``g2p.mjcf``)."""
-    if settings.body.mjcf is not None:
-        return Body(**_mjcf().compile_case(settings.body.mjcf, settings.case(case)))
-    return build(settings.body, settings.case(case))
-
-
-def _mjcf():
-    """``g2p.mjcf``, loaded by name: the quadruped's jobs never run it, so its code is not in
-    their code hash (``g2p.pipeline.codehash`` follows import statements); an MJCF body's jobs
-    get its hash with the model's (``body_model``, workflow/rules/common.smk)."""
-    return importlib.import_module("g2p.mjcf")
-
-
-def body_layout(body: BodySettings) -> Layout:
-    """The layout of a body's arrays without building a case: the quadruped's, or the one an
-    MJCF body's config names (``g2p.mjcf.layout``)."""
-    if body.mjcf is None:
-        return QUADRUPED
-    return _mjcf().model_layout(body.mjcf)

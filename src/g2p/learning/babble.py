@@ -12,10 +12,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from g2p.body import Body, load_case
+from g2p.body.cases import load_case
+from g2p.body.model import Body
+from g2p.body.sim import DivergedError, SimulationError, Trial, run_open_loop
 from g2p.config import rng
 from g2p.settings import Settings
-from g2p.sim import DivergedError, SimulationError, Trial, run_open_loop
 
 
 def babble_activations(n_steps: int, n_muscles: int, dt: float, switch_rate_hz: float,

@@ -1,6 +1,6 @@
 """Closed-loop controller for the simulation loop: the affine inverse map plus feedback.
 
-The inverse map is affine (``g2p.net.to_affine``): act = W @ x + b over the input
+The inverse map is affine (``g2p.learning.net.to_affine``): act = W @ x + b over the input
 vector x = [q, dq, ddq, touch] in the body's ``Layout.input_cols`` order; the sizes (joints,
 touch readings, muscles) are read off W and the desired trajectory. The net is fed the desired
 positions and accelerations, and a velocity that, with position-error feedback on, is
@@ -15,7 +15,8 @@ step 0), since the current step's contacts are not known before its controls are
 Because the map is affine, the whole desired-trajectory part is precomputed for the trial
 (ff[t] = W @ [q_des, v_des, ddq_des, 0] + b) and each step adds a fixed matrix times a small
 state vector: ``affine_controls``, compiled by numba, which the compiled trial loop
-(``g2p.closed_loop``) calls too, so a trial is the same bits from either loop. Each activation
+(``g2p.learning.closed_loop``) calls too, so a trial is the same bits from either loop. Each
+activation
 is its dot product summed in input order in plain IEEE double arithmetic (no fused
 multiply-add, no reassociation): the same bits on every machine, where numpy's ``dot`` went to
 the BLAS library, whose summation order depends on the processor.
@@ -46,7 +47,8 @@ def _as_matrix(name: str, a: np.ndarray, shape: tuple[int | None, int]) -> np.nd
 def check_trajectory(q_des: np.ndarray, dq_des: np.ndarray, ddq_des: np.ndarray, dt: float,
                      gains: tuple[float, float, float]) -> tuple[np.ndarray, ...]:
     """The desired trajectory (T, joints) x 3, the step and the feedback gains every
-    controller takes (this one's and ``g2p.nonlinear``'s), checked; the arrays as float64."""
+    controller takes (this one's and ``g2p.learning.nonlinear``'s), checked; the arrays as
+    float64."""
     q_des = _as_matrix("q_des", q_des, (None, None))
     n_joints = q_des.shape[1]
     dq_des = _as_matrix("dq_des", dq_des, (q_des.shape[0], n_joints))
@@ -119,8 +121,8 @@ class AffineController:
     copying of the error at all: subtract, add, one matrix-vector product, add, keep the
     touch reading. Feedback off leaves only the touch block (or nothing: act = ff[t]).
     Activations are not clipped; the simulator clips them to [0, 1].
-    ``g2p.closed_loop.run_affine`` runs a whole trial of it compiled, the same bits as
-    ``step`` in ``g2p.sim.run_closed_loop``.
+    ``g2p.learning.closed_loop.run_affine`` runs a whole trial of it compiled, the same bits as
+    ``step`` in ``g2p.body.sim.run_closed_loop``.
     """
 
     def __init__(
@@ -181,7 +183,8 @@ class AffineController:
         return self._k
 
     def advance(self, n: int) -> None:
-        """Count ``n`` steps taken outside ``step`` (``g2p.closed_loop``'s, on ``state``)."""
+        """Count ``n`` steps taken outside ``step`` (``g2p.learning.closed_loop``'s, on
+        ``state``)."""
         self._t = self._k + n - 1
         self._k += n
 

@@ -1,7 +1,8 @@
 """Performing the task (G2P step 3): the inverse map drives the body.
 
 The map is a linear net's affine export (W, b) or a nonlinear net's weights
-(``g2p.nonlinear.NetWeights``); ``attempt`` dispatches on its form. Kept apart from the learning
+(``g2p.learning.nonlinear.NetWeights``); ``attempt`` dispatches on its form. Kept apart from the
+learning
 loop so that the frozen-model backward test needs only plain arrays, not the training framework.
 """
 
@@ -12,16 +13,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from g2p.body import Body
-from g2p.closed_loop import run_affine, run_nonlinear
+from g2p.body.model import Body
+from g2p.body.sim import DivergedError, SimulationError, Trial, run_open_loop
 from g2p.config import Configuration, rng
-from g2p.controller import AffineController
-from g2p.metrics import rmse, rmse_rel
+from g2p.learning.closed_loop import run_affine, run_nonlinear
+from g2p.learning.controller import AffineController
+from g2p.learning.metrics import rmse, rmse_rel
+from g2p.learning.nonlinear import NetWeights, NonlinearController
+from g2p.learning.tasks import Desired, desired
 from g2p.names import Layout
-from g2p.nonlinear import NetWeights, NonlinearController
 from g2p.settings import P2P, Feedback, Settings, Task
-from g2p.sim import DivergedError, SimulationError, Trial, run_open_loop
-from g2p.tasks import Desired, desired
 
 #: The map a trial runs: a linear net's affine export (W, b) or a nonlinear net's weights.
 Map = tuple[np.ndarray, np.ndarray] | NetWeights

@@ -14,10 +14,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 import polars as pl
 
-from g2p.trial import root_qpos, trial_frame
+from g2p.body.trial import root_qpos, trial_frame
 
 if TYPE_CHECKING:  # the schemas need no simulator
-    from g2p.perform import Attempt
+    from g2p.learning.perform import Attempt
 
 #: Columns that name one run: curriculum, task, configuration (3 factors), seed.
 RUN_SCHEMA: dict[str, pl.DataType] = {
@@ -82,7 +82,7 @@ def backward_frame(attempts: Sequence[Attempt], reference: Sequence[Attempt],
     return pl.DataFrame(rows, schema=labelled(BACKWARD_SCHEMA, labels))
 
 
-#: The learnable-ceiling reference's backward test (``g2p.ceiling``): one row per case.
+#: The learnable-ceiling reference's backward test (``g2p.learning.ceiling``): one row per case.
 CEILING_SCHEMA: dict[str, pl.DataType] = {
     **RUN_SCHEMA, "case": pl.String(), "rmse_rad": pl.Float64(), "rmse_rel": pl.Float64(),
     "epochs": pl.Int64(),
@@ -119,7 +119,7 @@ def attempts_frame(attempts: Sequence[Attempt]) -> pl.DataFrame:
     """Per-step records of several attempts, with the desired angles beside the measured.
 
     Cases without a root (``air``) get null ``qpos_*`` columns where the others have them, so
-    that one file holds every case (``g2p.trial``). The joint velocities and accelerations
+    that one file holds every case (``g2p.body.trial``). The joint velocities and accelerations
     are left out (a third of a record's bytes): the angles determine them, through the
     integrator's position update (``trial.derived_dq``, ``trial.derived_ddq``); the inverse
     map's training reads them from the babbling files and from the attempts in memory, never

@@ -17,8 +17,8 @@ from collections.abc import Mapping
 import numpy as np
 import polars as pl
 
+from g2p.analysis.stats import config_cols
 from g2p.config import Configuration, rng
-from g2p.stats import config_cols
 
 RAD_TO_DEG = 180.0 / math.pi
 CELL = ("curriculum", "task", "feedback", "tactile", "ann", "case")

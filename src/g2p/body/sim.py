@@ -18,8 +18,8 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from g2p.body import Body
-from g2p.trial import Trial
+from g2p.body.model import Body
+from g2p.body.trial import Trial
 
 __all__ = ["ClosedLoop", "DivergedError", "SimulationError", "Trial", "hold_postures",
            "initial_state", "run_closed_loop", "run_open_loop"]
@@ -140,7 +140,7 @@ def run_closed_loop(body: Body, controller: Controller, n_steps: int,
 @dataclass
 class ClosedLoop:
     """A closed-loop trial's simulator and record buffers, for a loop written elsewhere
-    (``run_closed_loop``'s, or the compiled one of ``g2p.closed_loop``) to fill: row t of
+    (``run_closed_loop``'s, or the compiled one of ``g2p.learning.closed_loop``) to fill: row t of
     ``states`` the state after step t with the controls applied (``_STATE_CTRL``, from
     ``mj_getState``), row t of ``sens`` the touch MuJoCo computed during step t (at the
     state before it). ``q`` and ``touch`` are views into ``data``."""

@@ -1,7 +1,7 @@
 """The nonlinear inverse map in the control loop: the net itself, compiled.
 
 A net with ``tanh`` or ``logistic`` hidden units has no affine export, so every step runs its
-forward pass on the input vector the affine controller feeds (``g2p.controller``): the
+forward pass on the input vector the affine controller feeds (``g2p.learning.controller``): the
 desired positions and accelerations, the commanded velocity
 
     v[t] = v_des[t] + Kp e[t] + Ki I[t] + Kd (e[t] - e[t-1]) / dt,
@@ -13,9 +13,9 @@ otherwise): h = act(W1[g]^T (x[in_g] / scale) + b1[g]), y[out_g] = W2[g]^T h + b
 
 ``nonlinear_controls`` is that step, compiled by numba in plain IEEE double arithmetic from
 the float32 weights (no fast-math: every sum in a fixed order), and the compiled trial loop
-(``g2p.closed_loop.nonlinear_trial``) calls it too, so a trial is the same bits from either
+(``g2p.learning.closed_loop.nonlinear_trial``) calls it too, so a trial is the same bits from either
 loop. ``reference_controls`` is the same arithmetic in numpy, to test against; the torch
-net's float64 forward pass (``g2p.net.predict64``) is the third form. This module needs no
+net's float64 forward pass (``g2p.learning.net.predict64``) is the third form. This module needs no
 torch: ``NetWeights.of`` reads a model's tensors, a backward test only its arrays.
 """
 
@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from g2p.controller import check_trajectory
+from g2p.learning.controller import check_trajectory
 
 #: The hidden activations' codes in the compiled loop.
 ACTIVATION_CODES: dict[str, int] = {"linear": 0, "tanh": 1, "logistic": 2}
@@ -67,7 +67,7 @@ class NetWeights:
             raise ValueError("the groups' outputs must cover every muscle once")
 
     @classmethod
-    def of(cls, model) -> NetWeights:  # a g2p.net.InverseMap (no torch import here)
+    def of(cls, model) -> NetWeights:  # a g2p.learning.net.InverseMap (no torch import here)
         """The arrays of a trained ``InverseMap``."""
         def arr(t, dtype=np.float64) -> np.ndarray:
             return np.ascontiguousarray(t.detach().numpy(), dtype=dtype)
@@ -192,8 +192,9 @@ class NonlinearController:
 
     The state z = [I, e_prev, touch_prev]: the error integral, the previous error (feedback
     only) and the previous touch reading (tactile only). Activations are not clipped; the
-    simulator clips them. ``g2p.closed_loop.run_nonlinear`` runs a whole trial of it compiled,
-    the same bits as ``step`` in ``g2p.sim.run_closed_loop``.
+    simulator clips them. ``g2p.learning.closed_loop.run_nonlinear`` runs a whole trial of it
+    compiled,
+    the same bits as ``step`` in ``g2p.body.sim.run_closed_loop``.
     """
 
     def __init__(self, net: NetWeights, q_des: np.ndarray, dq_des: np.ndarray,
@@ -228,7 +229,8 @@ class NonlinearController:
         return self._k
 
     def advance(self, n: int) -> None:
-        """Count ``n`` steps taken outside ``step`` (``g2p.closed_loop``'s, on ``state``)."""
+        """Count ``n`` steps taken outside ``step`` (``g2p.learning.closed_loop``'s, on
+        ``state``)."""
         self._k += n
 
     def arguments(self) -> tuple:
@@ -265,7 +267,7 @@ def reference_inputs(n_inputs: int, q_des: np.ndarray, dq_des: np.ndarray,
                      feedback: bool, gains: tuple[float, float, float], tactile: bool
                      ) -> np.ndarray:
     """The input vectors (T, n_inputs) the net is fed, step by step in the plainest way
-    (``g2p.controller.reference_controls``' vectors); q_meas[t] and touch_meas[t] are the
+    (``g2p.learning.controller.reference_controls``' vectors); q_meas[t] and touch_meas[t] are the
     measurements available when computing step t."""
     kp, ki, kd = gains
     nj = q_des.shape[1]
@@ -302,7 +304,7 @@ def reference_controls(net: NetWeights, q_des: np.ndarray, dq_des: np.ndarray,
                        dt: float, feedback: bool, gains: tuple[float, float, float],
                        tactile: bool) -> np.ndarray:
     """The controls (T, muscles) of ``NonlinearController`` computed the plainest way, to
-    test against (``g2p.controller.reference_controls``' nonlinear twin)."""
+    test against (``g2p.learning.controller.reference_controls``' nonlinear twin)."""
     q_des, dq_des, ddq_des = _check_trajectory(net, q_des, dq_des, ddq_des, dt, gains)
     xs = reference_inputs(net.n_inputs, q_des, dq_des, ddq_des, q_meas, touch_meas, dt,
                           feedback, gains, tactile)

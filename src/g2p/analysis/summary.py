@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import polars as pl
 
-from g2p.stats import (
+from g2p.analysis.stats import (
     COMPARISONS,
     CONFIG_COLS,
     RAD_TO_DEG,

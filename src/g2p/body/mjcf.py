@@ -1,6 +1,6 @@
 """A body read from an MJCF file (``body.mjcf``): MyoSuite's finger and elbow, or any model.
 
-The G2P study needs of a body only what ``g2p.body.Body`` holds: a compiled model, where its
+The G2P study needs of a body only what ``g2p.body.model.Body`` holds: a compiled model, where its
 controlled joints sit in ``qpos``/``qvel``, its muscles (the model's actuators, in order), its
 touch sensors and its mass. The quadruped is built by ``g2p.body`` from numbers; a body read
 from a file gets the same from here, so the science modules never ask which kind they run.
@@ -10,7 +10,7 @@ names, muscles its actuator names, one touch reading per limb (the column is the
 ``Limb.touch`` the sensor's). The layout fixes every array's order, so the model must agree
 with it: the controlled joints consecutive in ``qpos`` in layout order, every actuator a
 muscle of the layout in actuator order, the touch sensors consecutive in ``sensordata``.
-``check`` says which key breaks that, once, before any job runs (``g2p.settings.validate``).
+``check`` says which key breaks that, once, before any job runs (``g2p.body.check.validate``).
 
 The model is kept as it is (its timestep, integrator, gravity, base): a case may only add a
 load, ``cases.<c>.load_kg`` as a point-like sphere on ``body.mjcf.load.body`` that collides
@@ -281,7 +281,7 @@ def _compile(s: mujoco.MjSpec, mjcf: MjcfBody, what: str) -> mujoco.MjModel:
 
 @functools.lru_cache(maxsize=32)
 def compile_case(mjcf: MjcfBody, case: Case) -> dict[str, Any]:
-    """The keyword arguments of ``g2p.body.Body`` for one case of an MJCF body (cached).
+    """The keyword arguments of ``g2p.body.model.Body`` for one case of an MJCF body (cached).
 
     ``Body(**compile_case(mjcf, case))``. The root is the model's own (``free_root=False``):
     ``qpos_start``/``qvel_start`` are the first controlled joint's addresses, ``touch_start``

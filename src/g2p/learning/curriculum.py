@@ -22,18 +22,20 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import torch
 
-from g2p import net
-from g2p.babble import babble, scaling_babble
-from g2p.body import Body, load_case
+from g2p.body.cases import load_case
+from g2p.body.model import Body
+from g2p.body.sim import Trial
 from g2p.config import Configuration, rng
+from g2p.learning import net
+from g2p.learning.babble import babble, scaling_babble
+from g2p.learning.moments import row_width
+from g2p.learning.net import InverseMap, NetSpec, to_affine
+from g2p.learning.nonlinear import NetWeights
+from g2p.learning.perform import Attempt, Map, attempt, backward, score, task_trajectory
+from g2p.learning.reference import least_squares_from_moments, row_moments
+from g2p.learning.training import TrainParams, sample_rows, train_rows
 from g2p.names import Layout
-from g2p.net import InverseMap, NetSpec, to_affine
-from g2p.nonlinear import NetWeights
-from g2p.perform import Attempt, Map, attempt, backward, score, task_trajectory
-from g2p.reference import least_squares_from_moments, row_moments
 from g2p.settings import Ann, Settings, repeat_stream, repeats, stage_key, stage_refinements
-from g2p.sim import Trial
-from g2p.training import TrainParams, row_width, sample_rows, train_rows
 
 
 @dataclass

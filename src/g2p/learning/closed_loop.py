@@ -1,14 +1,15 @@
 """The closed-loop trial in machine code: the controller and MuJoCo's step in one loop.
 
 A closed-loop trial is thousands of steps of "controls from the measured state, then one
-``mj_step``". Run from Python (``g2p.sim.run_closed_loop``) each step pays the interpreter and
+``mj_step``". Run from Python (``g2p.body.sim.run_closed_loop``) each step pays the interpreter and
 half a dozen small numpy calls, together about half of the bare C step on this study's bodies
 (``g2p bench --loop``). Here the loop is compiled once by numba (cached on disk
 beside this file) and calls MuJoCo's C functions ``mj_step`` and ``mj_getState`` directly on
 the model and data the Python bindings own, so a closed-loop step costs what its physics
-costs. The controls come from ``g2p.controller.affine_controls``, the function
+costs. The controls come from ``g2p.learning.controller.affine_controls``, the function
 ``AffineController.step`` calls, so the trial is the one the Python loop gives, bit for bit;
-a nonlinear net's from ``g2p.nonlinear.nonlinear_controls`` (``NonlinearController.step``'s),
+a nonlinear net's from ``g2p.learning.nonlinear.nonlinear_controls``
+(``NonlinearController.step``'s),
 likewise.
 """
 
@@ -22,10 +23,10 @@ import llvmlite.binding
 import mujoco
 from numba import njit, types
 
-from g2p.body import Body
-from g2p.controller import AffineController, affine_controls
-from g2p.nonlinear import NonlinearController, nonlinear_controls
-from g2p.sim import ClosedLoop, Trial
+from g2p.body.model import Body
+from g2p.body.sim import ClosedLoop, Trial
+from g2p.learning.controller import AffineController, affine_controls
+from g2p.learning.nonlinear import NonlinearController, nonlinear_controls
 
 
 @cache

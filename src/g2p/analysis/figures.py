@@ -18,10 +18,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from g2p.config import Configuration
-from g2p.io import atomic_write
-from g2p.settings import Cyclical
-from g2p.stats import (
+from g2p.analysis.stats import (
     COMPARISONS,
     RAD_TO_DEG,
     Comparison,
@@ -32,7 +29,10 @@ from g2p.stats import (
     ordered_cases,
     star_labels,
 )
-from g2p.tables import configuration_name
+from g2p.analysis.tables import configuration_name
+from g2p.config import Configuration
+from g2p.io import atomic_write
+from g2p.settings import Cyclical
 
 Y_LABEL = "joint-angle RMSE (deg)"
 FORMATS: tuple[str, ...] = ("png", "svg")
@@ -358,7 +358,7 @@ def injury_forward_figure(forward: pl.DataFrame, task: str, curricula: tuple[str
 
 
 def injury_survival_figure(survival: pl.DataFrame, task: str, path_stem: str | Path) -> Figure:
-    """Attempts to recover from injury (``g2p.injury.survival``): per curriculum (rows) and
+    """Attempts to recover from injury (``g2p.analysis.injury.survival``): per curriculum (rows) and
     post-onset stage (columns), the Kaplan-Meier fraction of seeds not yet back within the
     tolerance against the refinement, one step curve per configuration, censored seeds as
     ticks, the half marked. A nonlinear map's configuration (``fb1-tac1-multi-tanh``) is
