@@ -582,7 +582,12 @@ def test_bad_config_fails_fast_naming_key(tmp_path, extra, cli, key):
     elapsed = time.perf_counter() - t0
     assert proc.returncode != 0, f"invalid config accepted\n{_describe(proc)}"
     # With -n Snakemake logs to stdout, so look at both streams.
-    assert key in proc.stdout + proc.stderr, f"output does not name {key!r}\n{_describe(proc)}"
+    out = proc.stdout + proc.stderr
+    assert key in out, f"output does not name {key!r}\n{_describe(proc)}"
+    # The user sees one line naming the key (g2p.config.error_line), not Snakemake's traceback.
+    assert "Traceback" not in out and "File \"" not in out, f"a traceback\n{_describe(proc)}"
+    lines = [ln for ln in out.splitlines() if ln.startswith("config error: key ")]
+    assert len(lines) == 1 and key in lines[0], f"no one config-error line\n{_describe(proc)}"
     assert elapsed < 30, f"validation took {elapsed:.1f} s"
     assert not (work / "results").exists(), "results written despite the invalid config"
 

@@ -58,7 +58,7 @@ def body_main(argv: Sequence[str] | None = None) -> int:
     a = ap.parse_args(argv)
     from g2p import settings
     from g2p.body import case_mjcf
-    from g2p.config import ConfigError
+    from g2p.config import ConfigError, error_line
 
     try:
         s = settings.load(*a.config)
@@ -71,7 +71,7 @@ def body_main(argv: Sequence[str] | None = None) -> int:
             return 0
         case = s.case(a.case)
     except (ConfigError, KeyError) as e:
-        print(f"error: {e}", file=sys.stderr)
+        print(error_line(e), file=sys.stderr)
         return 2
     if s.body.mjcf is not None:  # the user's model with the case's load, as compiled
         from g2p import mjcf
@@ -99,10 +99,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         ap.parse_args(argv[:1])  # an unknown command: argparse names it and the choices
     name, rest = argv[0], argv[1:]
-    if name == "body":
-        return body_main(rest)
-    module = importlib.import_module(TOOLS[name][0])
-    return int(module.main(rest) or 0)
+    from g2p.config import ConfigError, error_line
+
+    try:
+        if name == "body":
+            return body_main(rest)
+        module = importlib.import_module(TOOLS[name][0])
+        return int(module.main(rest) or 0)
+    except (ConfigError, FileNotFoundError) as e:  # a bad config or a missing file: one line
+        print(error_line(e), file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -29,6 +29,18 @@ class ConfigError(ValueError):
     """A configuration value is missing, unknown or out of range."""
 
 
+def error_line(err: BaseException) -> str:
+    """The one line a user sees for a bad config or a missing file: the workflow's and every
+    ``g2p`` command's edge print it instead of a traceback. The message names the key or the
+    file (``config error: key 'babble.duration_s': value 'abc' is not allowed; ...``)."""
+    if isinstance(err, FileNotFoundError) and err.filename is not None:
+        return f"error: no such file: {str(err.filename)!r}"
+    text = " ".join(str(err).split())
+    if not isinstance(err, ConfigError):
+        return f"error: {text}"
+    return f"config error: {text.removeprefix('config ')}"
+
+
 def check_ann(ann: str, tactile: bool) -> None:
     """The one check of an ANN structure: a known name; ``hybrid`` needs the feet's touch."""
     if ann not in ANNS:
@@ -252,7 +264,17 @@ def load(*paths: str | Path) -> dict:
         p = Path(p)
         if not p.is_file():
             raise ConfigError(f"config file {str(p)!r} does not exist")
-        cfg = deep_merge(cfg, yaml.safe_load(p.read_text()) or {})
+        try:
+            part = yaml.safe_load(p.read_text()) or {}
+        except yaml.YAMLError as err:
+            mark = getattr(err, "problem_mark", None)
+            where = f" at line {mark.line + 1}" if mark is not None else ""
+            raise ConfigError(f"config file {str(p)!r} is not valid YAML{where}: "
+                              f"{getattr(err, 'problem', None) or err}") from None
+        if not isinstance(part, dict):
+            raise ConfigError(f"config file {str(p)!r}: expected a mapping of config keys, got "
+                              f"{type(part).__name__}")
+        cfg = deep_merge(cfg, part)
     return validate(cfg)
 
 

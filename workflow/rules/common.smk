@@ -24,8 +24,13 @@ min_version("9.0")
 
 
 # The one validation: the JSON schema plus the cross-references, with messages naming the key,
-# the value and what is allowed (Snakemake's own validate() would print the whole schema).
-validate_config(config)
+# the value and what is allowed (Snakemake's own validate() would print the whole schema). A
+# bad config ends the run here with that one line (g2p.config.error_line), not a traceback.
+try:
+    validate_config(config)
+except g2pcfg.ConfigError as err:
+    print(g2pcfg.error_line(err), file=sys.stderr)
+    sys.exit(1)
 
 # One executing run per working directory, for the whole life of Snakemake's head process
 # (g2p.pipeline.runlock): a second one fails here at once; holding it, stale Snakemake locks from a

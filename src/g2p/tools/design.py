@@ -141,6 +141,8 @@ def main(argv: list[str] | None = None) -> None:
     g = sub.add_parser("grid", help="criterion table from design-grid results roots")
     g.add_argument("roots", nargs="+")
     args = ap.parse_args(argv)
+    for c in getattr(args, "candidates", ()):  # every candidate's config, before any run starts
+        settings.load(*args.base, c)
     if args.cmd == "screen":
         jobs = [((*args.base, c), args.seed) for c in args.candidates]
         with multiprocessing.get_context("spawn").Pool(args.jobs) as pool:

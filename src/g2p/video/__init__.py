@@ -142,6 +142,7 @@ def report_labels(info_path: str | Path, video: bool = True) -> dict[str, str]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     from g2p import settings as settings_mod
+    from g2p.config import error_line
 
     p = argparse.ArgumentParser(prog="g2p video", description=(
         "Render one recorded trial (a stage's trials.parquet or a run's backward_trials.parquet) "
@@ -175,7 +176,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         c = clip(s, rec, conf)
         n = render_clip(s, c, a.output, a.html, a.filmstrip)
     except (RenderUnavailable, ReplayError, FileNotFoundError, ValueError) as e:
-        print(f"error: {e}", file=sys.stderr)
+        print(error_line(e), file=sys.stderr)
         return 1
     print(f"{a.output}: {n} frames, {c.title}")
     return 0

@@ -1,0 +1,81 @@
+"""The ``g2p`` command line at its edge: a bad config file or a missing one is one line
+naming the key or the file (exit 2), never a traceback, for every subcommand that reads one."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from g2p.config import ConfigError, error_line
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = str(ROOT / "config" / "config.yaml")
+BAD = "babble:\n  duration_s: abc\n"
+
+
+def g2p(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess:
+    """``g2p ARGS`` in a fresh process, the package of this checkout first on the path."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src"), "MPLBACKEND": "Agg"}
+    return subprocess.run([sys.executable, "-m", "g2p.cli", *args], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=120)
+
+
+def one_line(proc: subprocess.CompletedProcess, *needles: str) -> str:
+    """The one line of stderr, after checking it is one, no traceback, exit 2, and names all."""
+    text = f"exit {proc.returncode}\nstdout:\n{proc.stdout}\nstderr:\n{proc.stderr}"
+    assert proc.returncode == 2, text
+    assert "Traceback" not in proc.stderr, text
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, text
+    for needle in needles:
+        assert needle in lines[0], text
+    return lines[0]
+
+
+@pytest.fixture
+def bad(tmp_path) -> str:
+    path = tmp_path / "bad.yaml"
+    path.write_text(BAD)
+    return str(path)
+
+
+def test_g2p_boxes_on_a_bad_config_prints_one_line(bad):
+    line = one_line(g2p("boxes", CONFIG, bad), "'babble.duration_s'", "'abc'")
+    assert line.startswith("config error: key 'babble.duration_s'")
+
+
+@pytest.mark.parametrize("args", [
+    ("body", "--case", "floor", "--config", CONFIG, "{bad}"),
+    ("bench", "--config", CONFIG, "{bad}"),
+    ("bridge", "keys", "--base", CONFIG, "{bad}"),
+    ("design", "screen", "{bad}", "--base", CONFIG),
+    ("design", "maps", "{bad}", "--base", CONFIG),
+], ids=["body", "bench", "bridge", "design-screen", "design-maps"])
+def test_every_subcommand_on_a_bad_config_prints_one_line(bad, args):
+    one_line(g2p(*(a.format(bad=bad) for a in args)), "'babble.duration_s'", "'abc'")
+
+
+def test_a_missing_config_file_is_one_line_naming_it(tmp_path):
+    missing = str(tmp_path / "nope.yaml")
+    one_line(g2p("boxes", CONFIG, missing), missing, "does not exist")
+
+
+def test_a_config_file_that_is_not_yaml_is_one_line_naming_it(tmp_path):
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("babble:\n  duration_s: [1, 2\n")
+    one_line(g2p("body", "--case", "floor", "--config", CONFIG, str(broken)), str(broken),
+             "not valid YAML")
+    listed = tmp_path / "list.yaml"
+    listed.write_text("- 1\n- 2\n")
+    one_line(g2p("bench", "--config", CONFIG, str(listed)), str(listed), "a mapping")
+
+
+def test_error_line_is_one_line():
+    assert error_line(ConfigError("config key 'a.b': value 'x'\n  is not allowed")) == (
+        "config error: key 'a.b': value 'x' is not allowed")
+    assert error_line(FileNotFoundError(2, "No such file", "x.parquet")) == (
+        "error: no such file: 'x.parquet'")
