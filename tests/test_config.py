@@ -406,3 +406,22 @@ def test_render_section_is_checked(fresh_cfg):
     bad = copy.deepcopy(fresh_cfg)
     bad["render"]["preset"] = "fastest"  # not an x264 preset
     _raises(bad, "render.preset", "fastest")
+
+
+@pytest.mark.parametrize(("written", "fixed"), [
+    ("1e-3", "1.0e-3"), ("2.5E4", "2.5e+4"), ("3e+2", "3.0e+2"), ("1.e-3", None)])
+def test_a_number_yaml_reads_as_a_string_says_how_to_write_it(tmp_path, config_path, written,
+                                                               fixed):
+    """YAML 1.1 reads ``1e-3`` as a string; the error says to write ``1.0e-3`` (or, for what
+    YAML does read as a number, that is what it becomes)."""
+    extra = tmp_path / "extra.yaml"
+    extra.write_text(f"ann:\n  lr: {written}\n")
+    if fixed is None:
+        assert load(config_path, extra)["ann"]["lr"] == float(written)
+        return
+    with pytest.raises(ConfigError, match="ann.lr") as err:
+        load(config_path, extra)
+    assert f"write {fixed}" in str(err.value) and "\n" not in str(err.value)
+    fixed_file = tmp_path / "fixed.yaml"
+    fixed_file.write_text(f"ann:\n  lr: {fixed}\n")
+    assert load(config_path, fixed_file)["ann"]["lr"] == float(written)

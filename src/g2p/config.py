@@ -11,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import re
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
@@ -149,6 +150,23 @@ def _allowed(e) -> str:
     return _short(e.message, 80)
 
 
+#: A number in exponent notation that YAML 1.1 (PyYAML, Snakemake) reads as a string: its
+#: floats need a dot in the mantissa and a sign in the exponent (``1.0e-3``, ``1.0e+3``).
+_EXPONENT = re.compile(r"([-+]?)(\d+)(?:\.(\d*))?[eE]([-+]?)(\d+)")
+
+
+def _yaml_float_hint(value: object) -> str:
+    """For a string such as ``'1e-3'`` where a number belongs, how to write it so that YAML
+    reads a number (``1.0e-3``); empty for any other value."""
+    m = _EXPONENT.fullmatch(value) if isinstance(value, str) else None
+    if m is None:
+        return ""
+    sign, whole, frac, esign, exp = m.groups()
+    fixed = f"{sign}{whole}.{frac or '0'}e{esign or '+'}{exp}"
+    return (f" (YAML reads {value} as a string, not a number: write {fixed}, with a dot and a "
+            "signed exponent)")
+
+
 def _not_finite(value: object, path: str = "") -> str | None:
     """The key of the first NaN or infinite number in ``value`` (JSON schema accepts them)."""
     if isinstance(value, float) and not math.isfinite(value):
@@ -183,7 +201,7 @@ def validate(cfg: dict) -> dict:
             raise ConfigError(f"config key {_path(e)!r}: missing key(s) {missing}; required: "
                               f"{e.validator_value}")
         raise ConfigError(f"config key {_path(e)!r}: value {_short(e.instance)} is not "
-                          f"allowed; allowed: {_allowed(e)}")
+                          f"allowed; allowed: {_allowed(e)}{_yaml_float_hint(e.instance)}")
     bad = _not_finite(cfg)
     if bad:
         raise ConfigError(f"config key {bad!r}: value is NaN or infinite; allowed: a finite "
