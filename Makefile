@@ -53,8 +53,9 @@ test-browser: $(STAMP)
 quick: $(STAMP)
 	$(VENV)/bin/snakemake --cores $(CORES) --configfile config/config.yaml config/quick.yaml
 
+# The target before --configfile, which reads every word after it as a config file.
 audit: $(STAMP)
-	$(VENV)/bin/snakemake --cores $(CORES) audit
+	$(VENV)/bin/snakemake --cores $(CORES) audit $(if $(CONFIG),--configfile config/config.yaml $(CONFIG))
 
 bench: $(STAMP)
 	$(PY) -m g2p.tools.bench --json

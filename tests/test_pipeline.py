@@ -592,6 +592,34 @@ def test_bad_config_fails_fast_naming_key(tmp_path, extra, cli, key):
     assert not (work / "results").exists(), "results written despite the invalid config"
 
 
+def _documented_target_then_presets() -> list[str]:
+    """The README's command that runs a target of a preset: the target before --configfile."""
+    for line in (ROOT / "README.md").read_text(encoding="utf-8").splitlines():
+        words = line.split("#")[0].split()
+        if words[:1] == ["snakemake"] and "--configfile" in words:
+            i = words.index("--configfile")
+            if any(not w.startswith("-") and not w.isdigit() for w in words[1:i]):
+                return words[1:]
+    pytest.fail("README.md shows no target of a preset (a target before --configfile)")
+
+
+def test_a_target_of_a_preset_as_documented_runs_and_after_configfile_is_a_config_file(
+        tmp_path):
+    """Snakemake reads every word after --configfile as a config file, before the workflow
+    runs (none of its code can catch it): the README says to put targets first, and that
+    order dry-runs the target; the other order fails on the target as a file."""
+    work = copy_workflow(tmp_path / "w")
+    args = _documented_target_then_presets()
+    i = args.index("--configfile")
+    target = next(w for w in args[:i] if not w.startswith("-") and not w.isdigit())
+    proc = smk(work, "-n", *args, check=False)
+    assert proc.returncode == 0, _describe(proc)
+    assert f"rule {target}:" in proc.stdout + proc.stderr, _describe(proc)
+    wrong = [w for w in args if w != target] + [target]
+    proc = smk(work, "-n", *wrong, check=False)
+    assert proc.returncode != 0 and f"'{target}'" in proc.stdout + proc.stderr, _describe(proc)
+
+
 # --- 8. lint -------------------------------------------------------------------------------------
 
 def test_snakemake_lint_is_clean(tmp_path):
