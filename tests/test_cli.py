@@ -79,3 +79,23 @@ def test_error_line_is_one_line():
         "config error: key 'a.b': value 'x' is not allowed")
     assert error_line(FileNotFoundError(2, "No such file", "x.parquet")) == (
         "error: no such file: 'x.parquet'")
+
+
+# --- from any directory: the defaults are the checkout's, not the working directory's ---------
+
+def test_g2p_body_with_its_default_config_works_outside_the_checkout(tmp_path):
+    here = g2p("body", "--case", "floor")
+    away = g2p("body", "--case", "floor", cwd=tmp_path)
+    assert here.returncode == 0 and away.returncode == 0, away.stderr
+    assert away.stdout == here.stdout and away.stdout.startswith("<mujoco")
+
+
+def test_g2p_bridge_keys_with_its_default_configs_works_from_a_subdirectory():
+    proc = g2p("bridge", "keys", cwd=ROOT / "docs")
+    assert proc.returncode == 0, proc.stderr
+    assert "body.integrator: 'Euler'" in proc.stdout
+
+
+def test_a_config_named_from_the_root_in_a_subdirectory_names_the_checkouts_file():
+    proc = g2p("boxes", "config/config.yaml", "config/myofinger.yaml", cwd=ROOT / "docs")
+    one_line(proc, "'config/config.yaml' does not exist", str(ROOT / "config" / "config.yaml"))

@@ -28,7 +28,6 @@ TOOLS: dict[str, tuple[str, str]] = {
     "design": ("g2p.tools.design", "the body's design pass: screen candidates, tabulate"),
     "video": ("g2p.video", "render one recorded trial to MP4, HTML and a filmstrip"),
 }
-DEFAULT_CONFIG = "config/config.yaml"
 
 
 def write_assets(s: Settings, out: str | Path) -> list[Path]:
@@ -53,12 +52,15 @@ def body_main(argv: Sequence[str] | None = None) -> int:
     which = ap.add_mutually_exclusive_group(required=True)
     which.add_argument("--case", help="the case to print (e.g. floor)")
     which.add_argument("--assets", metavar="DIR", help="write every case to DIR/<case>.xml")
-    ap.add_argument("--config", nargs="+", default=[DEFAULT_CONFIG],
-                    help=f"config files, later ones win (default {DEFAULT_CONFIG})")
+    ap.add_argument("--config", nargs="+",
+                    help="config files, later ones win (default: the checkout's "
+                         "config/config.yaml, from any directory)")
     a = ap.parse_args(argv)
     from g2p import settings
     from g2p.body import case_mjcf
-    from g2p.config import ConfigError, error_line
+    from g2p.config import DEFAULT_CONFIG, ConfigError, error_line, project_file
+
+    a.config = a.config or [project_file(DEFAULT_CONFIG)]
 
     try:
         s = settings.load(*a.config)

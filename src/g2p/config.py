@@ -11,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
 import re
 import zlib
 from dataclasses import dataclass
@@ -275,13 +276,48 @@ def deep_merge(base: dict, extra: dict) -> dict:
     return out
 
 
+#: The default study's config file, named from the checkout's root (``project_file``).
+DEFAULT_CONFIG = "config/config.yaml"
+
+
+def project_root() -> Path:
+    """The checkout a ``g2p`` command's default files are named from, so that it works from
+    any directory: the one holding this package (``src/g2p``), else the nearest directory up
+    from the working one with a Snakefile and ``config/config.yaml``, else the working one."""
+    here = Path.cwd().resolve()
+    for d in (Path(__file__).resolve().parents[2], here, *here.parents):
+        if (d / "Snakefile").is_file() and (d / DEFAULT_CONFIG).is_file():
+            return d
+    return here
+
+
+def project_file(rel: str) -> str:
+    """A default file (``rel`` from the checkout's root) as a path from the working directory:
+    relative below it (what provenance records from the root: ``config/config.yaml``), else
+    absolute."""
+    path = project_root() / rel
+    try:
+        return str(path.relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
+def _missing_file(p: Path) -> str:
+    """The error of a config file that is not there; a relative name that the checkout has
+    from its root gets that file's path (the name was meant from the root, not from here)."""
+    alt = project_root() / p
+    hint = "" if p.is_absolute() or not alt.is_file() else (
+        f" in {os.getcwd()}; the checkout's is {str(alt)!r}")
+    return f"config file {str(p)!r} does not exist{hint}"
+
+
 def load(*paths: str | Path) -> dict:
     """Load and merge YAML files (later ones override), then validate."""
     cfg: dict = {}
     for p in paths:
         p = Path(p)
         if not p.is_file():
-            raise ConfigError(f"config file {str(p)!r} does not exist")
+            raise ConfigError(_missing_file(p))
         try:
             part = yaml.safe_load(p.read_text()) or {}
         except yaml.YAMLError as err:

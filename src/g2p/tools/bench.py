@@ -402,7 +402,9 @@ def _replay_floor_s(s: Settings, curriculum: str, seed: int, r) -> float:
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(prog="g2p bench", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--config", nargs="+", default=["config/config.yaml"])
+    ap.add_argument("--config", nargs="+", default=[cfg_mod.project_file(cfg_mod.DEFAULT_CONFIG)],
+                    help="config files, merged in order (default: the checkout's "
+                         "config/config.yaml, from any directory)")
     which = ap.add_mutually_exclusive_group()
     which.add_argument("--learn", action="store_true", help="benchmark one whole curriculum")
     which.add_argument("--loop", metavar="CASE", nargs="?", const="floor",

@@ -237,13 +237,15 @@ def check(df: pl.DataFrame, results: str | Path, curriculum: str, task: str,
 
 
 def main(argv: list[str] | None = None) -> int:
+    from g2p.config import project_file  # the defaults from any directory of the checkout
+
     ap = argparse.ArgumentParser(prog="g2p bridge", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="command", required=True)
     for name in ("keys", "run", "table", "check"):
         p = sub.add_parser(name)
-        p.add_argument("--base", nargs="+", default=list(BASE))
-        p.add_argument("--preset", nargs="+", default=list(PRESET))
+        p.add_argument("--base", nargs="+", default=[project_file(f) for f in BASE])
+        p.add_argument("--preset", nargs="+", default=[project_file(f) for f in PRESET])
         if name != "keys":
             p.add_argument("out", help="the bridge's Parquet table")
         if name == "check":

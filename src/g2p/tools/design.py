@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING
 import polars as pl
 
 from g2p import settings
-from g2p.config import Configuration
+from g2p.config import DEFAULT_CONFIG, Configuration, project_file
 
 if TYPE_CHECKING:
     from g2p.learn import CurriculumResult
@@ -129,7 +129,7 @@ def main(argv: list[str] | None = None) -> None:
     s.add_argument("candidates", nargs="+", help="config files merged over config/config.yaml")
     s.add_argument("--seed", type=int, default=100)
     s.add_argument("--jobs", type=int, default=2)
-    s.add_argument("--base", nargs="+", default=["config/config.yaml"],
+    s.add_argument("--base", nargs="+", default=[project_file(DEFAULT_CONFIG)],
                    help="config files each candidate is merged over, in order "
                         "(the wide preset's pass: config/config.yaml config/wide.yaml)")
     m = sub.add_parser("maps", help="the best configuration's E2H runs per map candidate")
@@ -137,7 +137,7 @@ def main(argv: list[str] | None = None) -> None:
     m.add_argument("--seeds", type=int, nargs="+", default=[100, 101, 102])
     m.add_argument("--tasks", nargs="+", default=["cyclical", "p2p"])
     m.add_argument("--jobs", type=int, default=2)
-    m.add_argument("--base", nargs="+", default=["config/config.yaml"])
+    m.add_argument("--base", nargs="+", default=[project_file(DEFAULT_CONFIG)])
     g = sub.add_parser("grid", help="criterion table from design-grid results roots")
     g.add_argument("roots", nargs="+")
     args = ap.parse_args(argv)

@@ -142,7 +142,7 @@ def report_labels(info_path: str | Path, video: bool = True) -> dict[str, str]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     from g2p import settings as settings_mod
-    from g2p.config import error_line
+    from g2p.config import DEFAULT_CONFIG, error_line, project_file
 
     p = argparse.ArgumentParser(prog="g2p video", description=(
         "Render one recorded trial (a stage's trials.parquet or a run's backward_trials.parquet) "
@@ -158,8 +158,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("-o", "--output", required=True, help="the MP4 to write")
     p.add_argument("--html", help="also write a self-contained HTML page playing it")
     p.add_argument("--filmstrip", help="also write a PNG filmstrip (one frame a second)")
-    p.add_argument("--config", nargs="+", default=["config/config.yaml"],
-                   help="the run's config files, merged in order (default: config/config.yaml)")
+    p.add_argument("--config", nargs="+", default=[project_file(DEFAULT_CONFIG)],
+                   help="the run's config files, merged in order (default: the checkout's "
+                        "config/config.yaml, from any directory)")
     p.add_argument("--configuration", default="",
                    help="configuration name for the title (default: from the file)")
     a = p.parse_args(argv)
