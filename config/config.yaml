@@ -203,7 +203,7 @@ ceiling:
   max_epochs: 500
   batch_size: 1024
 
-# The body audit (docs/body.md)
+# The body audit (docs/quadruped_body.md)
 audit:
   n_postures: 300
   hold_s: 1.5

@@ -2,7 +2,7 @@
 # elbow flexion) and 6 muscles (myo-sim 0.2.3, Apache 2.0:
 # models/legacy/elbow/myoelbow_2dof6muscles.xml in the installed package, MyoSuite's legacy
 # path, read from there, never copied), a fixed base and no touch sensors. The triceps' and
-# biceps' long heads span both joints: one limb. docs/bodies.md: how this file was made.
+# biceps' long heads span both joints: one limb. docs/your_body.md: how this file was made.
 #   snakemake --cores 2 --configfile config/config.yaml config/myoelbow.yaml
 # The quadruped's parametric `body:` keys stay in the merged config and are not used.
 results_root: results/myoelbow
@@ -24,7 +24,7 @@ curricula:
 learn:
   scaling_case: air
 # Task boxes: the central 90 % of the angles babbled on design seeds 100-102, 0.05 rad inside
-# the joint ranges (`g2p boxes config/config.yaml config/myoelbow.yaml`, docs/bodies.md),
+# the joint ranges (`g2p boxes config/config.yaml config/myoelbow.yaml`, docs/your_body.md),
 # fixed before any study run and not changed after.
 task:
   cyclical:

@@ -1,7 +1,7 @@
 # G2P on a body it was never designed for: MyoSuite's tendon-driven index finger
 # (myo-sim 0.2.3, Apache 2.0: models/legacy/finger/myofinger_v0.xml in the installed package,
 # MyoSuite's legacy path, read from there, never copied), 4 hinge joints and 5 muscles, a fixed
-# base and no touch sensors. docs/bodies.md: how this file was made, and how to bring a body.
+# base and no touch sensors. docs/your_body.md: how this file was made, and how to bring a body.
 #   snakemake --cores 2 --configfile config/config.yaml config/myofinger.yaml
 # The quadruped's parametric `body:` keys stay in the merged config and are not used.
 results_root: results/myofinger
@@ -23,7 +23,7 @@ curricula:
 learn:
   scaling_case: air
 # Task boxes: the central 90 % of the angles babbled on design seeds 100-102, 0.05 rad inside
-# the joint ranges (`g2p boxes config/config.yaml config/myofinger.yaml`, docs/bodies.md),
+# the joint ranges (`g2p boxes config/config.yaml config/myofinger.yaml`, docs/your_body.md),
 # fixed before any study run and not changed after.
 task:
   cyclical:

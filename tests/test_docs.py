@@ -1,4 +1,4 @@
-"""The documentation a reader follows: its commands and its links."""
+"""The documentation a reader follows: its commands, its links and their anchors."""
 
 from __future__ import annotations
 
@@ -26,3 +26,62 @@ def test_documented_commands_put_targets_before_configfile():
                 if not CONFIG_WORD.fullmatch(word.strip("`,;")):
                     bad.append(f"{path.relative_to(ROOT)}:{n}: {word!r} after --configfile")
     assert not bad, "\n".join(bad)
+
+
+LINK = re.compile(r"\[[^\]]*\]\(([^)\s]+)(?:\s+\"[^\"]*\")?\)")
+
+
+def _prose(path: Path) -> str:
+    """A Markdown file without its code blocks and code spans (no links there)."""
+    text = re.sub(r"```.*?```", "", path.read_text(encoding="utf-8"), flags=re.S)
+    return re.sub(r"`[^`\n]*`", "", text)
+
+
+def relative_links(path: Path, anchors: bool = False) -> list[str]:
+    """The link targets of a Markdown file that name a file of the repository or a heading (no
+    scheme); without their anchors unless ``anchors``, and then bare anchors too."""
+    out = []
+    for target in LINK.findall(_prose(path)):
+        if re.match(r"[a-z][a-z0-9+.-]*:", target) or (target.startswith("#") and not anchors):
+            continue
+        out.append(target if anchors else target.split("#", 1)[0])
+    return out
+
+
+def headings(path: Path) -> set[str]:
+    """The anchors of a Markdown file's headings, as GitHub makes them (lower case, spaces to
+    hyphens, other punctuation dropped; a repeated heading gets -1, -2, ...)."""
+    seen: dict[str, int] = {}
+    out = set()
+    for line in _prose(path).splitlines():
+        m = re.match(r"#{1,6}\s+(.*)", line)
+        if m:
+            slug = re.sub(r"[^\w\- ]", "", m.group(1).strip().lower()).replace(" ", "-")
+            n = seen.get(slug, 0)
+            seen[slug] = n + 1
+            out.add(f"{slug}-{n}" if n else slug)
+    return out
+
+
+def test_every_relative_markdown_link_points_to_an_existing_file():
+    broken = [f"{path.relative_to(ROOT)}: {target}" for path in DOCS
+              for target in relative_links(path) if not (path.parent / target).exists()]
+    assert not broken, "links to no file:\n" + "\n".join(broken)
+
+
+def test_every_anchor_of_a_markdown_link_is_a_heading_there():
+    broken = []
+    for path in DOCS:
+        for target in relative_links(path, anchors=True):
+            name, _, anchor = target.partition("#")
+            dest = path.parent / name if name else path
+            if anchor and dest.suffix == ".md" and dest.is_file() and anchor not in headings(
+                    dest):
+                broken.append(f"{path.relative_to(ROOT)}: {target}")
+    assert not broken, "links to no heading:\n" + "\n".join(broken)
+
+
+def test_the_link_check_sees_the_links():
+    """The check is not vacuous: README.md links into docs/ and config/."""
+    links = relative_links(ROOT / "README.md")
+    assert "docs/methods.md" in links and "config/README.md" in links

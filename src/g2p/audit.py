@@ -1,6 +1,6 @@
 """The body audit: can each case hold itself up on its muscles and explore the task's workspace?
 
-Measures, per case, what the body's design pass needs (docs/body.md): static and babbling
+Measures, per case, what the body's design pass needs (docs/quadruped_body.md): static and babbling
 coverage of an n x n grid over the cyclical task's joint box (per pair of joints of a limb:
 the quadruped's thigh and shin; averaged over a limb's pairs and over the limbs), the fraction
 of settled postures held by the muscles rather than the joint stops, and the standing height;

@@ -36,7 +36,7 @@ from g2p.config import DEFAULT_CONFIG, Configuration, project_file
 if TYPE_CHECKING:
     from g2p.learn import CurriculumResult
 
-#: Audit thresholds of the body (docs/body.md), unchanged for the paper's task box.
+#: Audit thresholds of the body (docs/quadruped_body.md), unchanged for the paper's task box.
 MIN_STATIC_COVERAGE = 0.5
 MIN_STAND_HEIGHT_M = 0.25
 DEG = 180.0 / math.pi
