@@ -85,3 +85,35 @@ def test_the_link_check_sees_the_links():
     """The check is not vacuous: README.md links into docs/ and config/."""
     links = relative_links(ROOT / "README.md")
     assert "docs/methods.md" in links and "config/README.md" in links
+
+
+# What a reader of the code, the workflow, the config or the docs cannot open: the study's
+# private notes, the shared folder beside the repository, the project's own issue numbers
+# (an upstream one, owner/repo#N or its URL, opens).
+UNOPENABLE = re.compile(r"\bSTUDY(\.md|\s+section)\b|\.\./shared\b|\bshared/reference\b"
+                        r"|[Ii]ssue\s*#\s*\d+|(?<![\w/.-])#\d+\b(?!-)")
+SCANNED = ("src", "workflow", "config", "docs")
+SCANNED_FILES = ("README.md", "CHANGELOG.md", "Makefile", "Snakefile", "CITATION.cff",
+                 "pyproject.toml")
+
+
+def unopenable_references(text: str) -> list[str]:
+    return [m.group(0) for m in UNOPENABLE.finditer(text)]
+
+
+def test_no_file_cites_what_a_reader_cannot_open():
+    files = [ROOT / f for f in SCANNED_FILES] + [
+        p for d in SCANNED for p in sorted((ROOT / d).rglob("*"))
+        if p.is_file() and p.suffix in (".py", ".smk", ".md", ".yaml", ".yml", ".rst", ".txt")]
+    found = [f"{p.relative_to(ROOT)}:{n}: {hit!r}" for p in files
+             for n, line in enumerate(p.read_text(encoding="utf-8").splitlines(), 1)
+             for hit in unopenable_references(line)]
+    assert not found, "\n".join(found)
+
+
+def test_the_scan_finds_what_it_looks_for():
+    assert unopenable_references("ANOVAs (STUDY section 6); see STUDY.md") == [
+        "STUDY section", "STUDY.md"]
+    assert unopenable_references("../shared/reference and issue #12, or just #7") == [
+        "../shared", "issue #12", "#7"]
+    assert unopenable_references("snakemake/snakemake#3955, [a](#8-statistics), x.html#3") == []

@@ -1,4 +1,5 @@
-"""One-way ANOVAs between the two levels of each compared factor (STUDY section 6).
+"""One-way ANOVAs between the two levels of each compared factor: the paper's comparisons
+(a)-(d), whose stars its Figure 3 draws, and ours (e); docs/methods.md, section 8.
 
 The comparisons are data (``COMPARISONS``) so that the figures and the summary test and draw
 exactly the same groups as the statistics. Every test is per metric, task, curriculum and case.
