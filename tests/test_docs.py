@@ -117,3 +117,34 @@ def test_the_scan_finds_what_it_looks_for():
     assert unopenable_references("../shared/reference and issue #12, or just #7") == [
         "../shared", "issue #12", "#7"]
     assert unopenable_references("snakemake/snakemake#3955, [a](#8-statistics), x.html#3") == []
+
+
+def _injury_rows() -> list[dict[str, str]]:
+    """The injured stages' rows of docs/results.md's tables at 30 refinements (both maps)."""
+    text = (ROOT / "docs" / "results.md").read_text(encoding="utf-8")
+    section = text.split("### Injury at 30 refinements", 1)[1].split("\n## ", 1)[0]
+    rows = []
+    for line in section.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 8 and cells[1] in ("weak", "cut") and cells[0] in ("cyclical", "p2p"):
+            rows.append(dict(zip(("task", "case", "recovered", "median", "reference", "last",
+                                  "ratio", "tost"), cells, strict=True)))
+    return rows
+
+
+def test_the_readmes_injury_sentence_says_what_docs_results_measured():
+    """README.md's injury claim holds the measured counts and ratios of docs/results.md (30
+    refinements, both maps) and names its reference, the healthy floor's error."""
+    rows = _injury_rows()
+    assert len(rows) == 8, rows  # two maps x two tasks x weak, cut
+    readme = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
+    claim = readme.split("**After an injury**", 1)[1].split("Every table", 1)[0]
+    ratios = [float(r["ratio"].split()[0]) for r in rows]
+    assert f"{min(ratios):.1f}-{max(ratios):.1f} times" in claim, claim
+    for task in ("cyclical", "p2p"):
+        for case in ("weak", "cut"):
+            got = {r["recovered"] for r in rows if (r["task"], r["case"]) == (task, case)}
+            assert len(got) == 1, (task, case, got)  # the same in both map forms
+            n = got.pop().split("/")[0]
+            assert n == "0" or f"{n} of 14" in claim, (task, case, n, claim)
+    assert "within 10 %" in claim and "healthy floor" in claim and "30 refinements" in claim
