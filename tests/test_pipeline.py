@@ -2,7 +2,8 @@
 
 One quick-preset run (``config/quick.yaml``, about 90 s on 2 cores) is shared by the tests of
 its outputs, of the dry runs and of determinism; a tiny preset (``config/tiny.yaml``, about
-25 s) is run uninterrupted once and serves the kill-and-resume and corrupted-input tests.
+60 s on 2 cores, docs/performance.md) is run uninterrupted once and serves the kill-and-resume
+and corrupted-input tests.
 Each run happens in its own copy of ``Snakefile``, ``workflow/`` and ``config/`` (never
 ``results/`` or ``.snakemake/``), so the tests neither need nor touch the checkout's results.
 The whole file takes about 3 to 4 minutes.
