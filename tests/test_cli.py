@@ -59,6 +59,16 @@ def test_every_subcommand_on_a_bad_config_prints_one_line(bad, args):
     one_line(g2p(*(a.format(bad=bad) for a in args)), "'babble.duration_s'", "'abc'")
 
 
+@pytest.mark.parametrize("module", ["g2p.tools.boxes", "g2p.tools.bench"])
+def test_a_tools_module_form_on_a_bad_config_prints_one_line(bad, module):
+    """``python -m g2p.tools.<tool>`` goes through the same edge as ``g2p <tool>``."""
+    args = [CONFIG, bad] if module.endswith("boxes") else ["--config", CONFIG, bad]
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src"), "MPLBACKEND": "Agg"}
+    proc = subprocess.run([sys.executable, "-m", module, *args], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=120)
+    one_line(proc, "'babble.duration_s'", "'abc'")
+
+
 def test_a_missing_config_file_is_one_line_naming_it(tmp_path):
     missing = str(tmp_path / "nope.yaml")
     one_line(g2p("boxes", CONFIG, missing), missing, "does not exist")

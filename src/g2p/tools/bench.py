@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from collections import Counter
 from collections.abc import Mapping
@@ -435,5 +436,7 @@ def main(argv: list[str] | None = None) -> None:
            if args.loop is not None else bench_steps(s, **repeats))
     print(json.dumps(res, indent=None if args.json else 2))
 
-if __name__ == "__main__":
-    main()
+if __name__ == "__main__":  # through the command line's edge: a bad config is one line
+    from g2p.cli import main as g2p_main
+
+    sys.exit(g2p_main(["bench", *sys.argv[1:]]))

@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import sys
 from collections.abc import Sequence
 
 import numpy as np
@@ -87,3 +88,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     for case, c in box_coverage(s, boxes, args.seeds).items():
         print(f"  {case}: {c:.2f}")
     return 0
+
+
+if __name__ == "__main__":  # through the command line's edge: a bad config is one line
+    from g2p.cli import main as g2p_main
+
+    sys.exit(g2p_main(["boxes", *sys.argv[1:]]))

@@ -279,5 +279,7 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+if __name__ == "__main__":  # through the command line's edge: a bad config is one line
+    from g2p.cli import main as g2p_main
+
+    sys.exit(g2p_main(["bridge", *sys.argv[1:]]))

@@ -25,6 +25,7 @@ import json
 import math
 import multiprocessing
 import os
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -162,5 +163,7 @@ def main(argv: list[str] | None = None) -> None:
                               for k, v in r.items()}))
 
 
-if __name__ == "__main__":
-    main()
+if __name__ == "__main__":  # through the command line's edge: a bad config is one line
+    from g2p.cli import main as g2p_main
+
+    sys.exit(g2p_main(["design", *sys.argv[1:]]))
