@@ -2,7 +2,8 @@
 
 One quick-preset run (``config/quick.yaml``, about 90 s on 2 cores) is shared by the tests of
 its outputs, of the dry runs and of determinism; a tiny preset (``config/tiny.yaml``, about
-25 s) is run uninterrupted once and serves the kill-and-resume and corrupted-input tests.
+60 s on 2 cores, docs/performance.md) is run uninterrupted once and serves the kill-and-resume
+and corrupted-input tests.
 Each run happens in its own copy of ``Snakefile``, ``workflow/`` and ``config/`` (never
 ``results/`` or ``.snakemake/``), so the tests neither need nor touch the checkout's results.
 The whole file takes about 3 to 4 minutes.
@@ -582,9 +583,42 @@ def test_bad_config_fails_fast_naming_key(tmp_path, extra, cli, key):
     elapsed = time.perf_counter() - t0
     assert proc.returncode != 0, f"invalid config accepted\n{_describe(proc)}"
     # With -n Snakemake logs to stdout, so look at both streams.
-    assert key in proc.stdout + proc.stderr, f"output does not name {key!r}\n{_describe(proc)}"
+    out = proc.stdout + proc.stderr
+    assert key in out, f"output does not name {key!r}\n{_describe(proc)}"
+    # The user sees one line naming the key (g2p.config.error_line), not Snakemake's traceback.
+    assert "Traceback" not in out and "File \"" not in out, f"a traceback\n{_describe(proc)}"
+    lines = [ln for ln in out.splitlines() if ln.startswith("config error: key ")]
+    assert len(lines) == 1 and key in lines[0], f"no one config-error line\n{_describe(proc)}"
     assert elapsed < 30, f"validation took {elapsed:.1f} s"
     assert not (work / "results").exists(), "results written despite the invalid config"
+
+
+def _documented_target_then_presets() -> list[str]:
+    """The README's command that runs a target of a preset: the target before --configfile."""
+    for line in (ROOT / "README.md").read_text(encoding="utf-8").splitlines():
+        words = line.split("#")[0].split()
+        if words[:1] == ["snakemake"] and "--configfile" in words:
+            i = words.index("--configfile")
+            if any(not w.startswith("-") and not w.isdigit() for w in words[1:i]):
+                return words[1:]
+    pytest.fail("README.md shows no target of a preset (a target before --configfile)")
+
+
+def test_a_target_of_a_preset_as_documented_runs_and_after_configfile_is_a_config_file(
+        tmp_path):
+    """Snakemake reads every word after --configfile as a config file, before the workflow
+    runs (none of its code can catch it): the README says to put targets first, and that
+    order dry-runs the target; the other order fails on the target as a file."""
+    work = copy_workflow(tmp_path / "w")
+    args = _documented_target_then_presets()
+    i = args.index("--configfile")
+    target = next(w for w in args[:i] if not w.startswith("-") and not w.isdigit())
+    proc = smk(work, "-n", *args, check=False)
+    assert proc.returncode == 0, _describe(proc)
+    assert f"rule {target}:" in proc.stdout + proc.stderr, _describe(proc)
+    wrong = [w for w in args if w != target] + [target]
+    proc = smk(work, "-n", *wrong, check=False)
+    assert proc.returncode != 0 and f"'{target}'" in proc.stdout + proc.stderr, _describe(proc)
 
 
 # --- 8. lint -------------------------------------------------------------------------------------

@@ -28,7 +28,6 @@ TOOLS: dict[str, tuple[str, str]] = {
     "design": ("g2p.tools.design", "the body's design pass: screen candidates, tabulate"),
     "video": ("g2p.video", "render one recorded trial to MP4, HTML and a filmstrip"),
 }
-DEFAULT_CONFIG = "config/config.yaml"
 
 
 def write_assets(s: Settings, out: str | Path) -> list[Path]:
@@ -53,12 +52,15 @@ def body_main(argv: Sequence[str] | None = None) -> int:
     which = ap.add_mutually_exclusive_group(required=True)
     which.add_argument("--case", help="the case to print (e.g. floor)")
     which.add_argument("--assets", metavar="DIR", help="write every case to DIR/<case>.xml")
-    ap.add_argument("--config", nargs="+", default=[DEFAULT_CONFIG],
-                    help=f"config files, later ones win (default {DEFAULT_CONFIG})")
+    ap.add_argument("--config", nargs="+",
+                    help="config files, later ones win (default: the checkout's "
+                         "config/config.yaml, from any directory)")
     a = ap.parse_args(argv)
     from g2p.body import check
     from g2p.body.quadruped import case_mjcf
-    from g2p.config import ConfigError
+    from g2p.config import DEFAULT_CONFIG, ConfigError, error_line, project_file
+
+    a.config = a.config or [project_file(DEFAULT_CONFIG)]
 
     try:
         s = check.load(*a.config)
@@ -71,7 +73,7 @@ def body_main(argv: Sequence[str] | None = None) -> int:
             return 0
         case = s.case(a.case)
     except (ConfigError, KeyError) as e:
-        print(f"error: {e}", file=sys.stderr)
+        print(error_line(e), file=sys.stderr)
         return 2
     if s.body.mjcf is not None:  # the user's model with the case's load, as compiled
         from g2p.body import mjcf
@@ -99,10 +101,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         ap.parse_args(argv[:1])  # an unknown command: argparse names it and the choices
     name, rest = argv[0], argv[1:]
-    if name == "body":
-        return body_main(rest)
-    module = importlib.import_module(TOOLS[name][0])
-    return int(module.main(rest) or 0)
+    from g2p.config import ConfigError, error_line
+
+    try:
+        if name == "body":
+            return body_main(rest)
+        module = importlib.import_module(TOOLS[name][0])
+        return int(module.main(rest) or 0)
+    except (ConfigError, FileNotFoundError) as e:  # a bad config or a missing file: one line
+        print(error_line(e), file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

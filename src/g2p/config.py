@@ -11,6 +11,8 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
+import re
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,6 +29,18 @@ ACTIVATIONS: tuple[str, ...] = ("linear", "tanh", "logistic")
 
 class ConfigError(ValueError):
     """A configuration value is missing, unknown or out of range."""
+
+
+def error_line(err: BaseException) -> str:
+    """The one line a user sees for a bad config or a missing file: the workflow's and every
+    ``g2p`` command's edge print it instead of a traceback. The message names the key or the
+    file (``config error: key 'babble.duration_s': value 'abc' is not allowed; ...``)."""
+    if isinstance(err, FileNotFoundError) and err.filename is not None:
+        return f"error: no such file: {str(err.filename)!r}"
+    text = " ".join(str(err).split())
+    if not isinstance(err, ConfigError):
+        return f"error: {text}"
+    return f"config error: {text.removeprefix('config ')}"
 
 
 def check_ann(ann: str, tactile: bool) -> None:
@@ -137,6 +151,23 @@ def _allowed(e) -> str:
     return _short(e.message, 80)
 
 
+#: A number in exponent notation that YAML 1.1 (PyYAML, Snakemake) reads as a string: its
+#: floats need a dot in the mantissa and a sign in the exponent (``1.0e-3``, ``1.0e+3``).
+_EXPONENT = re.compile(r"([-+]?)(\d+)(?:\.(\d*))?[eE]([-+]?)(\d+)")
+
+
+def _yaml_float_hint(value: object) -> str:
+    """For a string such as ``'1e-3'`` where a number belongs, how to write it so that YAML
+    reads a number (``1.0e-3``); empty for any other value."""
+    m = _EXPONENT.fullmatch(value) if isinstance(value, str) else None
+    if m is None:
+        return ""
+    sign, whole, frac, esign, exp = m.groups()
+    fixed = f"{sign}{whole}.{frac or '0'}e{esign or '+'}{exp}"
+    return (f" (YAML reads {value} as a string, not a number: write {fixed}, with a dot and a "
+            "signed exponent)")
+
+
 def _not_finite(value: object, path: str = "") -> str | None:
     """The key of the first NaN or infinite number in ``value`` (JSON schema accepts them)."""
     if isinstance(value, float) and not math.isfinite(value):
@@ -171,7 +202,7 @@ def validate(cfg: dict) -> dict:
             raise ConfigError(f"config key {_path(e)!r}: missing key(s) {missing}; required: "
                               f"{e.validator_value}")
         raise ConfigError(f"config key {_path(e)!r}: value {_short(e.instance)} is not "
-                          f"allowed; allowed: {_allowed(e)}")
+                          f"allowed; allowed: {_allowed(e)}{_yaml_float_hint(e.instance)}")
     bad = _not_finite(cfg)
     if bad:
         raise ConfigError(f"config key {bad!r}: value is NaN or infinite; allowed: a finite "
@@ -245,14 +276,59 @@ def deep_merge(base: dict, extra: dict) -> dict:
     return out
 
 
+#: The default study's config file, named from the checkout's root (``project_file``).
+DEFAULT_CONFIG = "config/config.yaml"
+
+
+def project_root() -> Path:
+    """The checkout a ``g2p`` command's default files are named from, so that it works from
+    any directory: the one holding this package (``src/g2p``), else the nearest directory up
+    from the working one with a Snakefile and ``config/config.yaml``, else the working one."""
+    here = Path.cwd().resolve()
+    for d in (Path(__file__).resolve().parents[2], here, *here.parents):
+        if (d / "Snakefile").is_file() and (d / DEFAULT_CONFIG).is_file():
+            return d
+    return here
+
+
+def project_file(rel: str) -> str:
+    """A default file (``rel`` from the checkout's root) as a path from the working directory:
+    relative below it (what provenance records from the root: ``config/config.yaml``), else
+    absolute."""
+    path = project_root() / rel
+    try:
+        return str(path.relative_to(Path.cwd().resolve()))
+    except ValueError:
+        return str(path)
+
+
+def _missing_file(p: Path) -> str:
+    """The error of a config file that is not there; a relative name that the checkout has
+    from its root gets that file's path (the name was meant from the root, not from here)."""
+    alt = project_root() / p
+    hint = "" if p.is_absolute() or not alt.is_file() else (
+        f" in {os.getcwd()}; the checkout's is {str(alt)!r}")
+    return f"config file {str(p)!r} does not exist{hint}"
+
+
 def load(*paths: str | Path) -> dict:
     """Load and merge YAML files (later ones override), then validate."""
     cfg: dict = {}
     for p in paths:
         p = Path(p)
         if not p.is_file():
-            raise ConfigError(f"config file {str(p)!r} does not exist")
-        cfg = deep_merge(cfg, yaml.safe_load(p.read_text()) or {})
+            raise ConfigError(_missing_file(p))
+        try:
+            part = yaml.safe_load(p.read_text()) or {}
+        except yaml.YAMLError as err:
+            mark = getattr(err, "problem_mark", None)
+            where = f" at line {mark.line + 1}" if mark is not None else ""
+            raise ConfigError(f"config file {str(p)!r} is not valid YAML{where}: "
+                              f"{getattr(err, 'problem', None) or err}") from None
+        if not isinstance(part, dict):
+            raise ConfigError(f"config file {str(p)!r}: expected a mapping of config keys, got "
+                              f"{type(part).__name__}")
+        cfg = deep_merge(cfg, part)
     return validate(cfg)
 
 

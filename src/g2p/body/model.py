@@ -24,7 +24,7 @@ class Body:
     loop and the trial records never index by hand. ``layout`` names the controlled joints
     (consecutive in ``qpos`` from ``qpos_start``, in layout order), the muscles (the model's
     actuators, in order) and the touch sensors (consecutive in ``sensordata`` from
-    ``touch_start``); the quadruped's comes from ``build``, an MJCF body's from ``g2p.mjcf``.
+    ``touch_start``); the quadruped's comes from ``build``, an MJCF body's from ``g2p.body.mjcf``.
     """
 
     case: str

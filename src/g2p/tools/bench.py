@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from collections import Counter
 from collections.abc import Mapping
@@ -404,7 +405,9 @@ def _replay_floor_s(s: Settings, curriculum: str, seed: int, r) -> float:
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(prog="g2p bench", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--config", nargs="+", default=["config/config.yaml"])
+    ap.add_argument("--config", nargs="+", default=[cfg_mod.project_file(cfg_mod.DEFAULT_CONFIG)],
+                    help="config files, merged in order (default: the checkout's "
+                         "config/config.yaml, from any directory)")
     which = ap.add_mutually_exclusive_group()
     which.add_argument("--learn", action="store_true", help="benchmark one whole curriculum")
     which.add_argument("--loop", metavar="CASE", nargs="?", const="floor",
@@ -435,5 +438,7 @@ def main(argv: list[str] | None = None) -> None:
            if args.loop is not None else bench_steps(s, **repeats))
     print(json.dumps(res, indent=None if args.json else 2))
 
-if __name__ == "__main__":
-    main()
+if __name__ == "__main__":  # through the command line's edge: a bad config is one line
+    from g2p.cli import main as g2p_main
+
+    sys.exit(g2p_main(["bench", *sys.argv[1:]]))

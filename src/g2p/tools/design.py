@@ -25,6 +25,7 @@ import json
 import math
 import multiprocessing
 import os
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -32,12 +33,12 @@ import polars as pl
 
 from g2p import settings
 from g2p.body import check
-from g2p.config import Configuration
+from g2p.config import DEFAULT_CONFIG, Configuration, project_file
 
 if TYPE_CHECKING:
     from g2p.learning.curriculum import CurriculumResult
 
-#: Audit thresholds of the body (docs/body.md), unchanged for the paper's task box.
+#: Audit thresholds of the body (docs/quadruped_body.md), unchanged for the paper's task box.
 MIN_STATIC_COVERAGE = 0.5
 MIN_STAND_HEIGHT_M = 0.25
 DEG = 180.0 / math.pi
@@ -130,7 +131,7 @@ def main(argv: list[str] | None = None) -> None:
     s.add_argument("candidates", nargs="+", help="config files merged over config/config.yaml")
     s.add_argument("--seed", type=int, default=100)
     s.add_argument("--jobs", type=int, default=2)
-    s.add_argument("--base", nargs="+", default=["config/config.yaml"],
+    s.add_argument("--base", nargs="+", default=[project_file(DEFAULT_CONFIG)],
                    help="config files each candidate is merged over, in order "
                         "(the wide preset's pass: config/config.yaml config/wide.yaml)")
     m = sub.add_parser("maps", help="the best configuration's E2H runs per map candidate")
@@ -138,10 +139,12 @@ def main(argv: list[str] | None = None) -> None:
     m.add_argument("--seeds", type=int, nargs="+", default=[100, 101, 102])
     m.add_argument("--tasks", nargs="+", default=["cyclical", "p2p"])
     m.add_argument("--jobs", type=int, default=2)
-    m.add_argument("--base", nargs="+", default=["config/config.yaml"])
+    m.add_argument("--base", nargs="+", default=[project_file(DEFAULT_CONFIG)])
     g = sub.add_parser("grid", help="criterion table from design-grid results roots")
     g.add_argument("roots", nargs="+")
     args = ap.parse_args(argv)
+    for c in getattr(args, "candidates", ()):  # every candidate's config, before any run starts
+        settings.load(*args.base, c)
     if args.cmd == "screen":
         jobs = [((*args.base, c), args.seed) for c in args.candidates]
         with multiprocessing.get_context("spawn").Pool(args.jobs) as pool:
@@ -161,5 +164,7 @@ def main(argv: list[str] | None = None) -> None:
                               for k, v in r.items()}))
 
 
-if __name__ == "__main__":
-    main()
+if __name__ == "__main__":  # through the command line's edge: a bad config is one line
+    from g2p.cli import main as g2p_main
+
+    sys.exit(g2p_main(["design", *sys.argv[1:]]))
