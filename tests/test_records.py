@@ -202,3 +202,20 @@ def test_paired_shifts_see_a_shift_the_spread_hides():
     assert got["mean_diff"][0] == pytest.approx(0.1 * sd_a, rel=0.05)
     assert got["p"][0] < 1e-6
     assert got["mean_diff"][1] == 0.0 and got["sd_diff"][1] == 0.0
+
+
+def test_spread_report_of_a_root_against_itself_says_nothing_moved(tmp_path):
+    """Two equal roots (``g2p compare REF NEW --spread`` before a change moved anything): no
+    group has a paired p, and the report says so instead of failing on the empty share."""
+    rng = np.random.default_rng(0)
+    errors = pl.DataFrame({"task": ["a"] * 10, "case": "floor", "seed": list(range(10)),
+                           "rmse_rad": rng.normal(1.0, 0.1, 10)})
+    anova = pl.DataFrame({k: ["x"] for k in compare.ANOVA_KEYS}).with_columns(
+        p=pl.lit(0.5), stars=pl.lit(""))
+    (tmp_path / "tables").mkdir()
+    for name, df in (("forward", errors), ("backward", errors), ("anova", anova)):
+        io.write_parquet(df, tmp_path / "tables" / f"{name}.parquet", {})
+    lines = compare.spread_report(tmp_path, tmp_path)
+    paired = [line for line in lines if "paired by seed" in line]
+    assert len(paired) == 2 and all("in 0 of 0 groups (none moved;" in p for p in paired)
+    assert lines[-1] == "anova: 1 rows matched, stars changed in 0"

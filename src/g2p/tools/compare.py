@@ -186,9 +186,10 @@ def spread_report(ref: Path, new: Path) -> list[str]:
                 f"{(az > 3).sum()}; mean of all groups' means {g['mean_ref'].mean():.5g} -> "
                 f"{g['mean_new'].mean():.5g}; unchanged groups "
                 f"{(g['mean_ref'] == g['mean_new']).sum()}")
+            share = f"{(pg['p'] < 0.05).mean():.1%}" if len(pg) else "none moved"
             out.append(
                 f"  paired by seed: p < 0.05 in {(pg['p'] < 0.05).sum()} of {len(pg)} groups "
-                f"({(pg['p'] < 0.05).mean():.1%}; about 5 % if only noise), p < 0.001 in "
+                f"({share}; about 5 % if only noise), p < 0.001 in "
                 f"{(pg['p'] < 0.001).sum()}; mean per-seed difference "
                 f"{pm['mean_diff'].mean():.3g}")
             out.append("  largest shift: " + " ".join(f"{k}={top[k]}" for k in keys)
