@@ -22,6 +22,19 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(pytest.mark.pipeline)
 
 
+@pytest.fixture(scope="session")
+def tiny_ref(tmp_path_factory) -> Path:
+    """The tiny preset, run once a session uninterrupted in a copy of the workflow: the
+    reference of test_pipeline's kill-and-resume test and the tree test_snippets runs the
+    documentation against. Read-only: a test that changes it works on a copy (``copy_run``)."""
+    # test_pipeline's runner (tests/ is on sys.path: the tests are not a package)
+    from test_pipeline import CORES, TINY, TINY_TIMEOUT, copy_workflow, smk
+
+    work = copy_workflow(tmp_path_factory.mktemp("tiny_ref"))
+    smk(work, *CORES, *TINY, timeout=TINY_TIMEOUT)
+    return work
+
+
 @pytest.fixture
 def one_torch_thread():
     """Bitwise reproducibility needs one torch thread; restore the caller's setting after."""

@@ -2,7 +2,8 @@
 
 One quick-preset run (``config/quick.yaml``, about 90 s on 2 cores) is shared by the tests of
 its outputs, of the dry runs and of determinism; a tiny preset (``config/tiny.yaml``, about
-25 s) is run uninterrupted once and serves the kill-and-resume and corrupted-input tests.
+25 s) is run uninterrupted once a session (``tiny_ref``, tests/conftest.py) and serves the
+kill-and-resume and corrupted-input tests (and tests/test_snippets.py).
 Each run happens in its own copy of ``Snakefile``, ``workflow/`` and ``config/`` (never
 ``results/`` or ``.snakemake/``), so the tests neither need nor touch the checkout's results.
 The whole file takes about 3 to 4 minutes.
@@ -233,14 +234,6 @@ def quick_run(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def quick_grid(quick_run) -> dict:
     return study_grid(quick_run, "config/config.yaml", "config/quick.yaml")
-
-
-@pytest.fixture(scope="module")
-def tiny_ref(tmp_path_factory) -> Path:
-    """The tiny preset, run once uninterrupted: the reference of the kill-and-resume test."""
-    work = copy_workflow(tmp_path_factory.mktemp("tiny_ref"))
-    smk(work, *CORES, *TINY, timeout=TINY_TIMEOUT)
-    return work
 
 
 # --- 1. the quick preset end to end --------------------------------------------------------------
