@@ -644,15 +644,16 @@ ALL_RULES = {"audit_case", "audit", "babble", "scaling_babble", "learn", "backwa
 
 
 @pytest.mark.parametrize(("path", "edit", "expected"), [
-    ("src/g2p/controller.py", lambda s: s + "\nEXTRA_CONSTANT = 1\n",
+    ("src/g2p/learning/controller.py", lambda s: s + "\nEXTRA_CONSTANT = 1\n",
      {"learn", "backward", "forward_table", "backward_table", "anova", "forward_figures",
       "backward_figures", "summary", "replication"}),
     # the audit job draws its posture figure with g2p.analysis.figures (its cases do not rerun)
-    ("src/g2p/figures.py", lambda s: s + "\nEXTRA_CONSTANT = 1\n",
+    ("src/g2p/analysis/figures.py", lambda s: s + "\nEXTRA_CONSTANT = 1\n",
      {"forward_figures", "backward_figures", "audit"}),
     ("src/g2p/io.py", lambda s: s + "\nEXTRA_CONSTANT = 1\n", ALL_RULES),
-    ("src/g2p/controller.py", lambda s: s.replace('"""', '"""Edited docstring. ', 1), set()),
-    ("src/g2p/learn.py", lambda s: s + "\n# a comment\n", set()),
+    ("src/g2p/learning/controller.py",
+     lambda s: s.replace('"""', '"""Edited docstring. ', 1), set()),
+    ("src/g2p/learning/curriculum.py", lambda s: s + "\n# a comment\n", set()),
     ("tests/test_controller.py", lambda s: s + "\n\ndef test_extra():\n    assert 1\n", set()),
 ], ids=["controller", "figures", "io", "docstring", "comment", "test-edit"])
 def test_code_change_dry_run_lists_exactly_its_jobs(code_copy, path, edit, expected):
