@@ -12,7 +12,8 @@ difference.
 ``g2p compare REF NEW --spread`` is for a change that moves the numbers on purpose
 (an arithmetic change): it weighs how far each group's mean over seeds moved in the forward
 and backward tables against the spread over seeds, and lists the ANOVA rows whose
-significance changed. It reports; it does not judge (exit 0).
+significance changed. It reports; it does not judge (exit 0). A root (or, with
+``--spread``, a table) that is not there is one line naming it (exit 2).
 """
 
 from __future__ import annotations
@@ -169,6 +170,9 @@ def spread_report(ref: Path, new: Path) -> list[str]:
     spread; then the ANOVA rows whose stars changed."""
     out = []
     for table in ("forward", "backward"):
+        if not (ref / "tables" / f"{table}.parquet").is_file():  # a preset without it
+            out.append(f"{table}: no table in either root")
+            continue
         r = io.read_parquet(ref / "tables" / f"{table}.parquet")
         n = io.read_parquet(new / "tables" / f"{table}.parquet")
         shifts = spread_shifts(r, n).filter(pl.col("d").is_finite())
@@ -186,14 +190,16 @@ def spread_report(ref: Path, new: Path) -> list[str]:
                 f"{(az > 3).sum()}; mean of all groups' means {g['mean_ref'].mean():.5g} -> "
                 f"{g['mean_new'].mean():.5g}; unchanged groups "
                 f"{(g['mean_ref'] == g['mean_new']).sum()}")
-            out.append(
-                f"  paired by seed: p < 0.05 in {(pg['p'] < 0.05).sum()} of {len(pg)} groups "
-                f"({(pg['p'] < 0.05).mean():.1%}; about 5 % if only noise), p < 0.001 in "
-                f"{(pg['p'] < 0.001).sum()}; mean per-seed difference "
-                f"{pm['mean_diff'].mean():.3g}")
+            out.append(_paired_line(pm, pg))
+            if top["d"] == 0:  # identical trees (or this metric untouched): nothing moved
+                out.append("  largest shift: none, every group's mean is unchanged")
+                continue
             out.append("  largest shift: " + " ".join(f"{k}={top[k]}" for k in keys)
                        + f": {top['mean_ref']:.5g} -> {top['mean_new']:.5g} (d {top['d']:.2f},"
                          f" z {top['z']:.2f})")
+    if not (ref / "tables" / "anova.parquet").is_file():
+        out.append("anova: no table in either root")
+        return out
     a = io.read_parquet(ref / "tables" / "anova.parquet")
     b = io.read_parquet(new / "tables" / "anova.parquet")
     j = a.join(b, on=list(ANOVA_KEYS), suffix="_new")
@@ -204,6 +210,41 @@ def spread_report(ref: Path, new: Path) -> list[str]:
                    + f": p {row['p']:.3g} {row['stars']!r} -> {row['p_new']:.3g} "
                      f"{row['stars_new']!r}")
     return out
+
+
+def _paired_line(pm: pl.DataFrame, pg: pl.DataFrame) -> str:
+    """The paired-by-seed line of one metric; groups whose seeds all moved by the same amount
+    (e.g. not at all: identical trees) have no p and are counted apart, not formatted as None."""
+    if pg.is_empty():
+        return (f"  paired by seed: no group has a p (every seed of all {len(pm)} groups moved "
+                f"by the same amount); mean per-seed difference {_num(pm['mean_diff'].mean())}")
+    return (f"  paired by seed: p < 0.05 in {(pg['p'] < 0.05).sum()} of {len(pg)} groups "
+            f"({(pg['p'] < 0.05).mean():.1%}; about 5 % if only noise), p < 0.001 in "
+            f"{(pg['p'] < 0.001).sum()}; mean per-seed difference "
+            f"{_num(pm['mean_diff'].mean())}")
+
+
+def _num(x: float | None) -> str:
+    """A statistic that may be missing (no rows), for a report line."""
+    return "n/a" if x is None else f"{x:.3g}"
+
+
+def _missing_inputs(ref: Path, new: Path, spread: bool) -> str | None:
+    """The one line naming a root (or, for ``--spread``, a table) that is not there, else None:
+    said before any file is read, rather than a traceback or an "equal" over nothing."""
+    for label, root in (("REF", ref), ("NEW", new)):
+        if not root.is_dir():
+            return f"g2p compare: {label} results root {root} does not exist"
+    if spread:
+        tables = [f"tables/{t}.parquet" for t in ("forward", "backward", "anova")]
+        for rel in tables:  # a table one side has and the other lacks cannot be weighed
+            have = [(root / rel).is_file() for root in (ref, new)]
+            if have[0] != have[1]:
+                return f"g2p compare: {(new if have[0] else ref) / rel} does not exist"
+        if not (ref / tables[0]).is_file():
+            return (f"g2p compare: {ref / tables[0]} does not exist (--spread compares a "
+                    "preset's tables)")
+    return None
 
 
 def _short(cols: list[str]) -> str:
@@ -219,6 +260,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--spread", action="store_true",
                     help="weigh the tables' shifts against the spread over seeds (exit 0)")
     args = ap.parse_args(argv)
+    missing = _missing_inputs(args.ref, args.new, args.spread)
+    if missing:
+        print(missing, file=sys.stderr)
+        return 2
     if args.spread:
         print("\n".join(spread_report(args.ref, args.new)))
         return 0
