@@ -1,10 +1,11 @@
-"""How runs are packed into jobs: chunks of seeds and their rule names."""
+"""How runs are packed into jobs: chunks of seeds, a seed run alone, and their rule names."""
 
 from __future__ import annotations
 
 import pytest
 
 from g2p.pipeline.jobs import chunk_rule, seed_chunks
+from g2p.pipeline.planning import ALONE_ENV, alone_seeds, seed_job_rule, seed_jobs
 
 
 def test_seed_chunks_by_value_so_a_new_seed_reruns_only_its_chunk():
@@ -64,3 +65,22 @@ def test_loading_pauses_the_collector_then_freezes_what_its_imports_built(tmp_pa
         gc.enable()
         gc.unfreeze()
         sys.modules.pop("g2p_test_heavy_module", None)
+
+
+def test_a_seed_named_by_its_file_runs_alone_with_its_chunk_for_params(monkeypatch):
+    """Targets that are one seed's files put that seed in a job of its own; the chunk's other
+    seeds share one; job processes read the head's choice from the environment."""
+    monkeypatch.delenv(ALONE_ENV, raising=False)
+    argv = ["--cores", "2", "results/runs/E2H/cyclical/fb1-tac1-multi/seed3/backward.parquet",
+            "results/babble/air/seed9.parquet", "--configfile", "config/config.yaml",
+            "results/tables/forward.parquet", "other/runs/x/seed5/forward.parquet"]
+    assert alone_seeds(argv, "results") == {3, 9}
+    assert alone_seeds(["all"], "results/tiny", main_process=False) == {3, 9}
+    assert alone_seeds(["results/tiny/runs/t/c/f/seed1/model.pt"], "results/tiny") == {1}
+    assert seed_jobs(list(range(14)), 7, {3}) == [
+        (list(range(7)), [3]), (list(range(7)), [0, 1, 2, 4, 5, 6]), (list(range(7, 14)),) * 2]
+    assert seed_jobs([0, 1, 2], 7) == [([0, 1, 2], [0, 1, 2])]
+    assert seed_jobs([3], 7, {3}) == [([3], [3])]
+    assert seed_job_rule("learn", list(range(7)), [3], 7) == "learn_seed3"
+    assert seed_job_rule("learn", list(range(7)), [0, 1, 2, 4, 5, 6], 7) == "learn_seeds0to6"
+    assert seed_job_rule("learn", list(range(7)), list(range(7)), 7) == "learn_seeds0to6"

@@ -29,7 +29,7 @@ import yaml
 
 from g2p.config import configurations, load
 from g2p.io import read_meta
-from g2p.pipeline.jobs import chunk_rule
+from g2p.pipeline.planning import seed_job_rule, seed_jobs
 from g2p.settings import load as settings_load
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -204,8 +204,11 @@ def study_grid(workdir: Path, *configfiles: str) -> dict:
 
 
 def learn_rule(grid: dict, seed: int) -> str:
-    """The name of the rule whose job learns ``seed``'s runs (its chunk of seeds)."""
-    return chunk_rule("learn", seed, grid["seeds_per_job"])
+    """The name of the rule whose job learns ``seed``'s runs when the command line names one of
+    its files: a job of that seed alone (g2p.pipeline.planning)."""
+    per_job = grid["seeds_per_job"]
+    chunk, seeds = next(j for j in seed_jobs(grid["seeds"], per_job, {seed}) if seed in j[1])
+    return seed_job_rule("learn", chunk, seeds, per_job)
 
 
 def run_dirs(workdir: Path, grid: dict):
@@ -428,6 +431,42 @@ def test_extra_seed_dry_run_lists_only_new_seed(quick_run, quick_grid):
         "the dry run wrote outputs")
 
 
+# --- 3b. asking for one run plans that run ------------------------------------------------------
+
+def test_the_readmes_one_run_target_plans_that_seed_alone(tmp_path):
+    """The README's one-run target plans the jobs of its seed only (its four babblings, its
+    scaling babbling, its learning and backward jobs), not the seven runs of its chunk."""
+    (line,) = [x for x in (ROOT / "README.md").read_text().splitlines() if x.endswith("# one run")]
+    args = line.split("#")[0].split()[1:]  # after `snakemake`
+    target = next(a for a in args if a.endswith(".parquet"))
+    seed = re.search(r"/seed(\d+)/", target).group(1)
+    work = copy_workflow(tmp_path / "one")
+    proc = smk(work, "-n", *args)
+    jobs = dry_run_jobs(proc.stdout + proc.stderr)
+    counts = Counter(r for r, _ in jobs)
+    assert counts == {"babble": 4, "scaling_babble": 1, "learn": 1, "backward": 1}, counts
+    assert {w["seeds"] for _, w in jobs} == {f"{seed}-{seed}"}, jobs
+
+
+def test_a_run_made_alone_and_in_its_chunk_are_up_to_date_for_each_other(tiny_ref, tmp_path):
+    """A finished study's run asked for by its file plans nothing; made again alone, the rest of
+    the study plans none of its chunk's jobs (the alone job's params and set of inputs are its
+    chunk's)."""
+    work = copy_run(tiny_ref, tmp_path / "alone")
+    grid = study_grid(work, "config/config.yaml", "config/tiny.yaml")
+    *_, seed, rdir = list(run_dirs(work, grid))[-1]
+    target = str(rdir.relative_to(work) / "backward.parquet")
+    proc = smk(work, "-n", target, *TINY)
+    assert "Nothing to be done" in proc.stdout + proc.stderr, _describe(proc)
+    proc = smk(work, *CORES, "--forcerun", learn_rule(grid, seed), *TINY, "--", target,
+               timeout=TINY_TIMEOUT)
+    ran = re.findall(r"^(?:local)?rule (\w+):", proc.stderr + proc.stdout, re.M)
+    assert sorted(ran) == [f"backward_seed{seed}", f"learn_seed{seed}"], ran
+    jobs = dry_run_jobs((p := smk(work, "-n", *TINY)).stdout + p.stderr)
+    per_seed = [r for r, w in jobs if "seeds" in w]  # the tables may follow (newer inputs)
+    assert not per_seed, f"the study would redo runs: {per_seed}"
+
+
 # --- 4. same config and seed, same data ----------------------------------------------------------
 
 def test_rerun_of_learn_job_is_identical(quick_run, quick_grid, tmp_path):
@@ -444,7 +483,7 @@ def test_rerun_of_learn_job_is_identical(quick_run, quick_grid, tmp_path):
     proc = smk(work, *CORES, "--forcerun", rule, *QUICK, "--", str(rel / "forward.parquet"),
                timeout=TINY_TIMEOUT)
     ran = re.findall(r"^(?:local)?rule (\w+):", proc.stderr + proc.stdout, re.M)
-    assert ran == [rule], f"expected exactly the learn job of its chunk to run, got {ran}"
+    assert ran == [rule], f"expected exactly the learn job of its seed to run, got {ran}"
     assert (rdir / "forward.parquet").stat().st_mtime_ns != mtime, "learn job did not rerun"
     for f, df in before.items():
         assert_frames_equal(pl.read_parquet(rdir / f), df, f"{rel / f} after rerun")

@@ -1,23 +1,23 @@
 # Motor babbling: per case and seed (shared by every configuration, task and curriculum), a
 # case's repetitions in a curriculum (babble_repeat: streams of their own), and the scaling
 # babbling that measures the input spreads, per curriculum and seed. As for learning, one job
-# babbles a chunk of seeds in turn (SEED_CHUNKS: a babbling takes about half a second, its
+# babbles a chunk of seeds in turn (SEED_JOBS: a babbling takes about half a second, its
 # process start-up about as long); outputs and logs stay per seed.
 
 
-for CHUNK in SEED_CHUNKS:
+for CHUNK, JOB in SEED_JOBS:
 
     rule:
         name:
-            chunk_rule("babble", CHUNK[0], SEEDS_PER_JOB)
+            seed_job_rule("babble", CHUNK, JOB, SEEDS_PER_JOB)
         output:
-            chunk_paths(results("babble/{case}/seed{seed}.parquet"), CHUNK),
+            chunk_paths(results("babble/{case}/seed{seed}.parquet"), JOB),
         params:
-            seeds=CHUNK,
+            **seed_params(CHUNK, JOB),
             code=code("babble.py"),
             cfg=lambda w: sections("body", "cases", "babble"),
         log:
-            chunk_paths(logs("babble/{case}/seed{seed}.log"), CHUNK),
+            chunk_paths(logs("babble/{case}/seed{seed}.log"), JOB),
         group:
             "babbling"
         threads: 1
@@ -25,21 +25,21 @@ for CHUNK in SEED_CHUNKS:
             "../envs/g2p.yaml"
         resources:
             mem_mb=500,
-            runtime=2 * len(CHUNK),
+            runtime=2 * len(JOB),
         script:
             "../scripts/babble.py"
 
     rule:
         name:
-            chunk_rule("babble_repeat", CHUNK[0], SEEDS_PER_JOB)
+            seed_job_rule("babble_repeat", CHUNK, JOB, SEEDS_PER_JOB)
         output:
-            chunk_paths(results("babble/{case}/repeat{repeat}/seed{seed}.parquet"), CHUNK),
+            chunk_paths(results("babble/{case}/repeat{repeat}/seed{seed}.parquet"), JOB),
         params:
-            seeds=CHUNK,
+            **seed_params(CHUNK, JOB),
             code=code("babble_repeat.py"),
             cfg=lambda w: sections("body", "cases", "babble"),
         log:
-            chunk_paths(logs("babble/{case}/repeat{repeat}/seed{seed}.log"), CHUNK),
+            chunk_paths(logs("babble/{case}/repeat{repeat}/seed{seed}.log"), JOB),
         wildcard_constraints:
             repeat=r"[1-9]\d*",
         group:
@@ -49,21 +49,21 @@ for CHUNK in SEED_CHUNKS:
             "../envs/g2p.yaml"
         resources:
             mem_mb=500,
-            runtime=2 * len(CHUNK),
+            runtime=2 * len(JOB),
         script:
             "../scripts/babble_repeat.py"
 
     rule:
         name:
-            chunk_rule("scaling_babble", CHUNK[0], SEEDS_PER_JOB)
+            seed_job_rule("scaling_babble", CHUNK, JOB, SEEDS_PER_JOB)
         output:
-            chunk_paths(results("scaling/{curriculum}/seed{seed}.parquet"), CHUNK),
+            chunk_paths(results("scaling/{curriculum}/seed{seed}.parquet"), JOB),
         params:
-            seeds=CHUNK,
+            **seed_params(CHUNK, JOB),
             code=code("scaling_babble.py"),
             cfg=lambda w: sections("body", "cases", "babble", "learn", curriculum=w.curriculum),
         log:
-            chunk_paths(logs("scaling/{curriculum}/seed{seed}.log"), CHUNK),
+            chunk_paths(logs("scaling/{curriculum}/seed{seed}.log"), JOB),
         group:
             "babbling"
         threads: 1
@@ -71,6 +71,6 @@ for CHUNK in SEED_CHUNKS:
             "../envs/g2p.yaml"
         resources:
             mem_mb=500,
-            runtime=2 * len(CHUNK),
+            runtime=2 * len(JOB),
         script:
             "../scripts/scaling_babble.py"

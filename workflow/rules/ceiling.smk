@@ -10,20 +10,26 @@ CEILING_TARGETS = (
 )
 
 
-for CHUNK in SEED_CHUNKS:
+for CHUNK, JOB in SEED_JOBS:
     CEILING_CHUNK = [s for s in CHUNK if s in CEILING_SEEDS]
-    if not CEILING_CHUNK:
+    CEILING_JOB = [s for s in JOB if s in CEILING_SEEDS]
+    if not CEILING_JOB:
         continue
 
     rule:
         name:
-            chunk_rule("ceiling_backward", CHUNK[0], SEEDS_PER_JOB)
+            seed_job_rule("ceiling_backward", CHUNK, JOB, SEEDS_PER_JOB)
         input:
-            model=chunk_paths(f"{RUN}/ceiling.pt", CEILING_CHUNK),
+            model=chunk_paths(f"{RUN}/ceiling.pt", CEILING_JOB),
+            **chunk_rest(
+                lambda w, seed: [f"{RUN}/ceiling.pt".format(**dict(w.items()), seed=seed)],
+                CEILING_CHUNK,
+                CEILING_JOB,
+            ),
         output:
-            errors=chunk_paths(f"{RUN}/ceiling_backward.parquet", CEILING_CHUNK),
+            errors=chunk_paths(f"{RUN}/ceiling_backward.parquet", CEILING_JOB),
         params:
-            seeds=CEILING_CHUNK,
+            **seed_params(CEILING_CHUNK, CEILING_JOB),
             code=code("ceiling_backward.py"),
             cfg=lambda w: sections(
                 "body", "cases", "task", "feedback", "learn", curriculum=w.curriculum
@@ -31,14 +37,14 @@ for CHUNK in SEED_CHUNKS:
         log:
             chunk_paths(
                 logs("ceiling_backward/{curriculum}/{task}/{configuration}/seed{seed}.log"),
-                CEILING_CHUNK,
+                CEILING_JOB,
             ),
         threads: 1
         conda:
             "../envs/g2p.yaml"
         resources:
             mem_mb=750,  # as the backward rule's
-            runtime=5 * len(CEILING_CHUNK),
+            runtime=5 * len(CEILING_JOB),
         script:
             "../scripts/ceiling_backward.py"
 

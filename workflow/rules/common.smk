@@ -15,7 +15,7 @@ import g2p.stats as g2p_stats
 from g2p.pipeline import reporting, runlock, scheduling
 from g2p.pipeline.codehash import script_hash
 from g2p.config import ACTIVATIONS, ANNS, Configuration
-from g2p.pipeline.jobs import chunk_rule, seed_chunks
+from g2p.pipeline.planning import alone_seeds, seed_job_rule, seed_jobs
 from g2p.settings import TASKS, repeats, stage_key
 from g2p.settings import validate as validate_config
 from g2p.video import report_labels
@@ -44,7 +44,6 @@ if workflow.is_main_process and not scheduling.one_pending_reevaluation():
 SEEDS = config["seeds"]
 # The seeds one babbling, learning or backward job runs in turn (g2p.pipeline.jobs.seed_chunks).
 SEEDS_PER_JOB = config["jobs"]["seeds_per_job"]
-SEED_CHUNKS = seed_chunks(SEEDS, SEEDS_PER_JOB)
 CURRICULA = config["study"]["curricula"]
 TASKS = config["study"]["tasks"]
 CASES = sorted({c for cur in CURRICULA for c in config["curricula"][cur]})
@@ -89,6 +88,39 @@ MODEL_DIGEST = None if _MJCF is None else "-".join(
 # MJCF body's study cases only.
 AUDIT_CASES = g2p_audit.audited_cases(_SETTINGS)
 ROOT = config["results_root"]
+# (chunk, the seeds its job runs) of each babbling, learning and backward job: a chunk's seeds
+# in one job, except the seeds whose files the command line names one by one (a run's
+# backward.parquet: g2p.pipeline.planning), each in a job of its own.
+SEED_JOBS = seed_jobs(
+    SEEDS, SEEDS_PER_JOB, alone_seeds(sys.argv[1:], ROOT, workflow.is_main_process)
+)
+
+
+def seed_params(chunk, seeds):
+    """The ``seeds`` param of the job running ``seeds`` of ``chunk``. A seed run alone keeps
+    its chunk's list as a param (``chunk``) and gets its own from a function of the output,
+    which Snakemake leaves out of its params rerun trigger: it compares the set of param
+    values, so a run made alone and the same run made in its chunk are up to date for each
+    other, and the default study's params are as they were."""
+    if seeds == chunk:
+        return {"seeds": chunk}
+    return {"seeds": lambda wildcards, output, seeds=seeds: seeds, "chunk": chunk}
+
+
+def chunk_rest(paths, chunk, seeds):
+    """The input ``chunk_rest`` of the job running ``seeds`` of ``chunk`` (none when it runs the
+    whole chunk): the inputs its chunk's other seeds have on disk (``paths(wildcards, seed)``).
+    Snakemake reruns a job whose set of input files changed, and a run made in its chunk
+    recorded the chunk's: so a finished study's run asked for alone is up to date, and one
+    made alone on a fresh tree does not wait for the other seeds' babblings."""
+    others = [s for s in chunk if s not in seeds]
+    if not others:
+        return {}
+    return {"chunk_rest": lambda w: [
+        p for s in others for p in paths(w, s) if os.path.exists(p)
+    ]}
+
+
 RUN = os.path.join(ROOT, "runs", "{curriculum}", "{task}", "{configuration}", "seed{seed}")
 
 

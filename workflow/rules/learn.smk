@@ -1,29 +1,38 @@
 # Learning: a run (curriculum, task, configuration, seed) walks the curriculum's cases in
 # order; each stage writes its own checkpoint and trial dataset under stages/. One job runs the
-# runs of a chunk of seeds in turn (`jobs.seeds_per_job`, SEED_CHUNKS), in one process: the
+# runs of a chunk of seeds in turn (`jobs.seeds_per_job`, SEED_JOBS), in one process: the
 # process start-up (torch alone about 1.4 s) is paid once per chunk, not per run. Outputs and
-# logs stay per run.
+# logs stay per run. A run asked for by its file (README) runs alone, in a job of its own
+# (`learn_seed3`) whose params equal its chunk's (seed_params).
 
 
-for CHUNK in SEED_CHUNKS:
+for CHUNK, JOB in SEED_JOBS:
 
     rule:
         name:
-            chunk_rule("learn", CHUNK[0], SEEDS_PER_JOB)
+            seed_job_rule("learn", CHUNK, JOB, SEEDS_PER_JOB)
         input:
-            scaling=chunk_paths(results("scaling/{curriculum}/seed{seed}.parquet"), CHUNK),
-            babble=lambda w, chunk=CHUNK: [
-                p for seed in chunk for p in stage_babblings(w.curriculum, seed)
+            scaling=chunk_paths(results("scaling/{curriculum}/seed{seed}.parquet"), JOB),
+            babble=lambda w, seeds=JOB: [
+                p for seed in seeds for p in stage_babblings(w.curriculum, seed)
             ],
+            **chunk_rest(
+                lambda w, seed: [
+                    results(f"scaling/{w.curriculum}/seed{seed}.parquet"),
+                    *stage_babblings(w.curriculum, seed),
+                ],
+                CHUNK,
+                JOB,
+            ),
         output:
-            forward=chunk_paths(f"{RUN}/forward.parquet", CHUNK),
-            model=chunk_paths(f"{RUN}/model.pt", CHUNK),
-            affine=chunk_paths(f"{RUN}/affine.npz", CHUNK),
-            stages=[directory(p) for p in chunk_paths(f"{RUN}/stages", CHUNK)],
+            forward=chunk_paths(f"{RUN}/forward.parquet", JOB),
+            model=chunk_paths(f"{RUN}/model.pt", JOB),
+            affine=chunk_paths(f"{RUN}/affine.npz", JOB),
+            stages=[directory(p) for p in chunk_paths(f"{RUN}/stages", JOB)],
             # the learnable-ceiling reference of the chunk's ceiling seeds (g2p.ceiling)
-            ceiling=chunk_paths(f"{RUN}/ceiling.pt", [s for s in CHUNK if s in CEILING_SEEDS]),
+            ceiling=chunk_paths(f"{RUN}/ceiling.pt", [s for s in JOB if s in CEILING_SEEDS]),
         params:
-            seeds=CHUNK,
+            **seed_params(CHUNK, JOB),
             code=code("learn.py"),
             cfg=lambda w, chunk=CHUNK: {
                 **sections(
@@ -44,7 +53,7 @@ for CHUNK in SEED_CHUNKS:
                 ),
             },
         log:
-            chunk_paths(logs("learn/{curriculum}/{task}/{configuration}/seed{seed}.log"), CHUNK),
+            chunk_paths(logs("learn/{curriculum}/{task}/{configuration}/seed{seed}.log"), JOB),
         group:
             "run"
         threads: 1
@@ -52,6 +61,6 @@ for CHUNK in SEED_CHUNKS:
             "../envs/g2p.yaml"
         resources:
             mem_mb=1500,
-            runtime=10 * len(CHUNK),
+            runtime=10 * len(JOB),
         script:
             "../scripts/learn.py"
