@@ -684,6 +684,19 @@ def test_code_change_dry_run_lists_exactly_its_jobs(code_copy, path, edit, expec
     assert "Nothing to be done" in back.stdout + back.stderr, _describe(back)
 
 
+def test_the_summary_prints_the_command_line_that_made_it(tiny_ref, tmp_path):
+    """The command line in summary.md is the one typed (here ``--cores 1``), not rebuilt; and
+    it is no rerun trigger: another command line finds the summary up to date."""
+    work = copy_run(tiny_ref, tmp_path / "command")
+    summary = TINY_ROOT / "summary.md"
+    (work / summary).unlink()
+    args = ("--cores", "1", *TINY, "--", str(summary))
+    smk(work, *args, timeout=TINY_TIMEOUT)
+    assert f"`{' '.join(('snakemake', *args))}`" in (work / summary).read_text()
+    proc = smk(work, "-n", *CORES, *TINY)
+    assert "Nothing to be done" in proc.stdout + proc.stderr, _describe(proc)
+
+
 def test_provenance_records_the_jobs_code_hash(tiny_ref):
     from g2p.pipeline.codehash import script_hash
 

@@ -14,6 +14,7 @@ import g2p.settings as g2p_settings
 import g2p.stats as g2p_stats
 from g2p.pipeline import reporting, runlock, scheduling
 from g2p.pipeline.codehash import script_hash
+from g2p.pipeline.invocation import command_line
 from g2p.config import ACTIVATIONS, ANNS, Configuration
 from g2p.pipeline.planning import alone_seeds, seed_job_rule, seed_jobs
 from g2p.settings import TASKS, repeats, stage_key
@@ -40,6 +41,10 @@ if workflow.is_main_process and runlock.executes(sys.argv[1:]):
 if workflow.is_main_process and not scheduling.one_pending_reevaluation():
     logger.warning("g2p.pipeline.scheduling: this Snakemake's scheduler has no "
                    f"{scheduling.METHOD}; its re-evaluation timers are left as they are")
+
+# The command line of this run as typed, for the pages that print it (summary.md): a param of
+# a type Snakemake's params rerun trigger leaves out (g2p.pipeline.invocation).
+COMMAND = command_line(sys.argv, workflow.is_main_process)
 
 SEEDS = config["seeds"]
 # The seeds one babbling, learning or backward job runs in turn (g2p.pipeline.jobs.seed_chunks).

@@ -140,8 +140,7 @@ if "injury" in config:
         params:
             code=code("injury_summary.py"),
             cfg=lambda w: sections("cases", "curricula", "injury"),
-            command="snakemake --cores 2 --configfile "
-            + " ".join(dict.fromkeys(os.path.relpath(f) for f in workflow.configfiles)),
+            command=COMMAND,
         log:
             logs("injury/summary.log"),
         threads: 1

@@ -91,8 +91,7 @@ rule summary:
         body=BODY_FACTS,
         paper=config["paper"],
         config_hash=g2pcfg.config_hash(config),
-        command="snakemake --cores 2 --configfile "
-        + " ".join(dict.fromkeys(os.path.relpath(f) for f in workflow.configfiles)),
+        command=COMMAND,
     log:
         logs("report/summary.log"),
     threads: 1
@@ -117,8 +116,7 @@ rule replication:
         code=code("replication.py"),
         cfg=sections("paper"),
         config_hash=g2pcfg.config_hash(config),
-        command="snakemake --cores 2 --configfile "
-        + " ".join(dict.fromkeys(os.path.relpath(f) for f in workflow.configfiles)),
+        command=COMMAND,
     log:
         logs("report/replication.log"),
     threads: 1

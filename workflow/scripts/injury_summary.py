@@ -8,6 +8,6 @@ i = snakemake.input
 with job_log(snakemake.log[0]):
     injury_summary_job(snakemake.params.cfg, i.recovery_summary, i.equivalence, i.healthy,
                        i.survival, snakemake.output[0], {"date": datetime.date.today().isoformat(),
-                                             "command": snakemake.params.command,
+                                             "command": str(snakemake.params.command),
                                              "commit": git_commit(),
                                              "code hash": snakemake.params.code})

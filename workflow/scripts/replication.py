@@ -8,7 +8,7 @@ with job_log(snakemake.log[0]):
     replication_job(snakemake.params.cfg, snakemake.input.backward, snakemake.output.table,
                     snakemake.output.md, {
                         "date": datetime.date.today().isoformat(),
-                        "command": snakemake.params.command,
+                        "command": str(snakemake.params.command),
                         "config_hash": snakemake.params.config_hash,
                         "commit": git_commit(),
                     }, code=snakemake.params.code)

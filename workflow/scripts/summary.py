@@ -8,7 +8,7 @@ with job_log(snakemake.log[0]):
     summary_job(snakemake.input.forward, snakemake.input.backward, snakemake.input.anova,
                 snakemake.output[0], {
                     "date": datetime.date.today().isoformat(),
-                    "command": snakemake.params.command,
+                    "command": str(snakemake.params.command),
                     "config_hash": snakemake.params.config_hash,
                     "code_hash": snakemake.params.code,
                     "commit": git_commit(),
