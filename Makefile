@@ -1,7 +1,8 @@
 # Two entry points; each creates .venv and installs the project (pinned) on first use.
 #   make study   run the full study (snakemake --cores 2, config/config.yaml);
 #                make study CONFIG=my.yaml adds an extra config file on top of the default.
-#                Resumes by itself after a kill; refuses while another run is alive here.
+#                Resumes by itself after a kill; refuses while another run of the same
+#                results root is alive (another preset's root runs beside it).
 #   make test    lint + unit tests + the quick preset of the real pipeline end to end
 
 VENV   := .venv

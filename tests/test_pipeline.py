@@ -552,21 +552,32 @@ def test_study_steps_equal_the_steps_tiny_simulates(tiny_ref):
 
 
 def test_second_run_beside_a_live_one_refuses_and_the_live_one_finishes(tiny_ref, tmp_path):
+    """A second run of the live run's root is refused, naming it; another preset (its own root)
+    runs beside it in the same checkout."""
     work = copy_workflow(tmp_path / "live")
-    holder = work / ".snakemake" / "g2p-run.holder"
+    holder = work / TINY_ROOT / ".g2p-run.holder"
+    locks = work / ".snakemake" / "locks"
     with background_snakemake(work, tmp_path, *CORES, *TINY) as live:
         deadline = time.monotonic() + TINY_TIMEOUT
-        while not holder.exists():
+        while not (holder.exists() and locks.is_dir() and any(locks.iterdir())):
             assert live.poll() is None, f"the live run ended (exit {live.returncode}) early"
             assert time.monotonic() < deadline, "the live run never took the run lock"
             time.sleep(0.05)
+        (work / "config" / "beside.yaml").write_text("results_root: results/beside\n")
+        beside = smk(work, "--cores", "1", *TINY, "config/beside.yaml", "--",
+                     "results/beside/babble/air/seed0.parquet", check=False)
+        assert beside.returncode == 0, (
+            f"another preset refused beside a live run\n{_describe(beside)}")
+        assert (work / "results" / "beside" / "babble" / "air" / "seed0.parquet").is_file()
+        assert live.poll() is None, "the live run finished before the other preset ran beside it"
         t0 = time.perf_counter()
         second = smk(work, *CORES, *TINY, check=False)
         elapsed = time.perf_counter() - t0
         assert live.poll() is None, "the live run finished before the second one was refused"
         text = second.stdout + second.stderr
         assert second.returncode != 0, f"a second run started beside a live one\n{text}"
-        assert "another run is in progress" in text and f"pid {live.pid}" in text, text
+        assert f"another run of {work / TINY_ROOT} is in progress" in text, text
+        assert f"pid {live.pid}" in text, text
         assert elapsed < SHORT_TIMEOUT / 2, f"the refusal took {elapsed:.1f} s"
         # a dry run takes no lock: it still works beside the live run
         probe = smk(work, "-n", *TINY, check=False)

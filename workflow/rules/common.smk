@@ -28,12 +28,13 @@ min_version("9.0")
 # the value and what is allowed (Snakemake's own validate() would print the whole schema).
 validate_config(config)
 
-# One executing run per working directory, for the whole life of Snakemake's head process
-# (g2p.pipeline.runlock): a second one fails here at once; holding it, stale Snakemake locks from a
-# killed run are removed, and the profile's rerun-incomplete resumes. Job processes re-parse
-# this file (cluster and group jobs) and must not take it.
+# One executing run per results root, for the whole life of Snakemake's head process
+# (g2p.pipeline.runlock): a second one of the same root fails here at once (another preset's
+# runs beside it); holding it, the stale Snakemake locks of that root's killed run are removed,
+# and the profile's rerun-incomplete resumes. Job processes re-parse this file (cluster and
+# group jobs) and must not take it.
 if workflow.is_main_process and runlock.executes(sys.argv[1:]):
-    RUN_LOCK = runlock.hold(os.getcwd())
+    RUN_LOCK = runlock.hold(config["results_root"], os.getcwd())
 
 # Snakemake's scheduler arms one more one-second re-evaluation timer each round while jobs
 # wait, so rounds pile up (a third of a core in the full study); keep one pending
