@@ -4,11 +4,13 @@ Every Parquet file holds, in its schema metadata under ``g2p``, the config hash 
 the seed, the hash of the library code its job ran, the package versions and the git commit.
 Files are written to a temporary name and renamed, so a killed job never leaves a half-written
 file that looks finished; a truncated or foreign file makes the reader fail with a message
-naming it.
+naming it. A full disk (or an exhausted quota) is one line naming the file and its results root
+(:class:`DiskFullError`), the temporary file removed.
 """
 
 from __future__ import annotations
 
+import errno
 import glob
 import json
 import os
@@ -29,6 +31,68 @@ PACKAGES = ("g2p", "mujoco", "torch", "numba", "numpy", "polars", "pyarrow", "st
 META_KEY = b"g2p"
 _UMASK = os.umask(0)
 os.umask(_UMASK)
+
+
+#: The errors of a full disk and of an exhausted quota.
+DISK_FULL = (errno.ENOSPC, errno.EDQUOT)
+#: The file that marks a results root (``g2p.pipeline.runlock.LOCK``, taken by every run).
+RUN_LOCK_FILE = ".g2p-run.lock"
+
+
+class DiskFullError(OSError):
+    """A write found no space left (a full disk or quota); its message is the one line a user
+    needs: the file, its results root and what to do."""
+
+
+def is_disk_full(e: BaseException | None) -> bool:
+    """Whether ``e``, or an error it was raised from, is a full disk or quota. Libraries that
+    wrap the OSError in their own (torch's writers) keep its message, so that is read too."""
+    texts = [os.strerror(n) for n in DISK_FULL]
+    seen = set()
+    while e is not None and id(e) not in seen:
+        seen.add(id(e))
+        if isinstance(e, OSError) and e.errno in DISK_FULL:
+            return True
+        if any(t in str(e) for t in texts):
+            return True
+        e = e.__cause__ or e.__context__
+    return False
+
+
+#: Room left on a file system below which a failed write is taken for a full disk: torch's
+#: writers report one as "file write failed", without the OSError.
+NO_ROOM_BYTES = 1 << 20
+
+
+def no_room_left(directory: str | Path) -> bool:
+    """Whether the file system of ``directory`` has (about) no space left for this user."""
+    try:
+        st = os.statvfs(directory)
+    except OSError:
+        return False
+    return st.f_bavail * st.f_frsize < NO_ROOM_BYTES
+
+
+def results_root_of(path: str | Path) -> Path | None:
+    """The results root ``path`` lies in (its nearest directory with a run lock file), if any."""
+    for d in Path(path).absolute().parents:
+        if (d / RUN_LOCK_FILE).is_file():
+            return d
+    return None
+
+
+def disk_full_error(path: str | Path, e: BaseException) -> DiskFullError:
+    """The one-line error of a write of ``path`` that found the disk (or quota) full."""
+    path = Path(path)
+    root = results_root_of(path)
+    where = f"results root {root}" if root is not None else f"{path.parent}"
+    err = DiskFullError(
+        f"no space left on the disk of {where} (or its quota is used up): writing {path} "
+        "failed and left nothing behind; free some space (or point results_root to another "
+        "disk) and run the same command again, it resumes where it stopped")
+    err.errno = next((x.errno for x in (e, e.__cause__, e.__context__)
+                      if isinstance(x, OSError) and x.errno in DISK_FULL), errno.ENOSPC)
+    return err
 
 
 def package_versions() -> dict[str, str]:
@@ -78,20 +142,25 @@ def atomic_write(path: str | Path, write: Callable[[str], None]) -> Path:
     The temporary file sits beside ``path`` (same file system, so the rename is atomic) and
     gets the mode the umask gives a new file (``mkstemp`` makes 0600, which would make
     shared results unreadable to a lab's group); stale temporary files a killed writer left
-    are removed first, and an exception removes this one. Returns ``path``.
+    are removed first, and an exception removes this one. A full disk or quota raises
+    :class:`DiskFullError` (one line naming the file and its results root). Returns ``path``.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    remove_stale_tmp(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
+    tmp = None
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        remove_stale_tmp(path)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+        os.close(fd)
         write(tmp)
         os.chmod(tmp, 0o666 & ~_UMASK)
         os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
+    except BaseException as e:
+        if tmp is not None and os.path.exists(tmp):
             os.unlink(tmp)
+        if isinstance(e, Exception) and not isinstance(e, DiskFullError) and (
+                is_disk_full(e) or no_room_left(path.parent)):
+            raise disk_full_error(path, e) from e
         raise
     return path
 

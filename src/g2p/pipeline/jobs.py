@@ -64,7 +64,8 @@ def loading() -> Iterator[None]:
 
 @contextlib.contextmanager
 def job_log(path: str | Path | None) -> Iterator[None]:
-    """Send this job's logging, stdout and stderr to its log file; one CPU thread for torch."""
+    """Send this job's logging, stdout and stderr to its log file; one CPU thread for torch.
+    A full disk ends the job with one line (``io.DiskFullError``), not a traceback."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     _freeze_at_exit()
     if path is None:
@@ -79,6 +80,9 @@ def job_log(path: str | Path | None) -> Iterator[None]:
         root.setLevel(logging.INFO)
         try:
             yield
+        except io.DiskFullError as e:  # one line, in the log and on Snakemake's console
+            logging.error("job failed: %s", e)
+            raise SystemExit(f"error: {e}") from None
         except BaseException:
             logging.exception("job failed")
             raise
