@@ -2,9 +2,10 @@
 
 ``g2p body --case floor`` prints that case's MJCF (open it with ``python -m mujoco.viewer
 --mjcf``); ``g2p body --assets assets`` writes every case of the config there (the committed
-``assets/<case>.xml``). ``g2p bench``, ``g2p compare``, ``g2p video`` and ``g2p design`` are
-the tools of ``g2p.tools`` and ``g2p.video`` (``g2p <tool> --help``); their module forms
-(``python -m g2p.tools.bench``, ...) work too. The study itself runs through Snakemake.
+``assets/<case>.xml``). ``g2p bench``, ``g2p compare``, ``g2p docs``, ``g2p video``,
+``g2p design`` ... are the tools of ``g2p.tools`` and ``g2p.video`` (``g2p <tool> --help``);
+their module forms (``python -m g2p.tools.bench``, ...) work too. The study itself runs
+through Snakemake.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ TOOLS: dict[str, tuple[str, str]] = {
     "bridge": ("g2p.tools.bridge", "the authors' preset with one key at a time switched to ours"),
     "compare": ("g2p.tools.compare", "compare two results roots by their data, bit for bit"),
     "design": ("g2p.tools.design", "the body's design pass: screen candidates, tabulate"),
+    "docs": ("g2p.tools.docs", "write (or --check) the docs' tables from the results trees"),
     "video": ("g2p.video", "render one recorded trial to MP4, HTML and a filmstrip"),
 }
 DEFAULT_CONFIG = "config/config.yaml"
