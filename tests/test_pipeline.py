@@ -235,12 +235,8 @@ def quick_grid(quick_run) -> dict:
     return study_grid(quick_run, "config/config.yaml", "config/quick.yaml")
 
 
-@pytest.fixture(scope="module")
-def tiny_ref(tmp_path_factory) -> Path:
-    """The tiny preset, run once uninterrupted: the reference of the kill-and-resume test."""
-    work = copy_workflow(tmp_path_factory.mktemp("tiny_ref"))
-    smk(work, *CORES, *TINY, timeout=TINY_TIMEOUT)
-    return work
+# ``tiny_ref`` (tests/conftest.py): the tiny preset, run once per session uninterrupted, the
+# reference of the kill-and-resume test (and the tree of tests/test_docs.py).
 
 
 # --- 1. the quick preset end to end --------------------------------------------------------------

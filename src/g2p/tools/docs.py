@@ -282,6 +282,23 @@ def best_max(trees: Sequence[Tree], column: str = "mean_deg") -> str:
     return _f(_best(trees[0])[column].max())
 
 
+def best_max_where(trees: Sequence[Tree]) -> str:
+    """Where the best configuration's largest cell mean is (``cyclical H2E heavy``)."""
+    b = _best(trees[0]).sort("mean_deg", descending=True, nulls_last=True)
+    return "n/a" if b.is_empty() else " ".join(b.select("task", "curriculum", "case").row(0))
+
+
+def headline_holds(trees: Sequence[Tree]) -> str:
+    """The paper's headline in a word: ``holds`` when the best configuration's mean and
+    median are below ``summary.HEADLINE_DEG`` in every cell, else ``does not hold``."""
+    from g2p.summary import HEADLINE_DEG
+
+    b = _best(trees[0])
+    ok = b.height and bool(((b["mean_deg"] < HEADLINE_DEG)
+                            & (b["median_deg"] < HEADLINE_DEG)).all())
+    return "holds" if ok else "does not hold"
+
+
 def best_below_worst(trees: Sequence[Tree]) -> str:
     """Cells (task, curriculum, case) where the best configuration's mean is below the
     worst's."""
@@ -718,6 +735,8 @@ def _study(prefix: str, spec: TreeSpec) -> dict[str, Entry]:
         f"{prefix}.claims": Entry(one, claims),
         f"{prefix}.best_max": Entry(one, best_max, value=True),
         f"{prefix}.best_max_median": Entry(one, lambda t: best_max(t, "median_deg"), value=True),
+        f"{prefix}.best_max_where": Entry(one, best_max_where, value=True),
+        f"{prefix}.headline_holds": Entry(one, headline_holds, value=True),
         f"{prefix}.best_below_worst": Entry(one, best_below_worst, value=True),
         f"{prefix}.below_authors": Entry(one, below_authors, value=True),
         f"{prefix}.lsq_gap": Entry(one, lsq_gap, value=True),
