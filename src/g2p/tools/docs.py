@@ -15,7 +15,13 @@ and single numbers inside prose as inline values::
     at most <!-- g2p:value default.best_max -->1.91<!-- g2p:/value --> deg
 
 Each name is an entry of ``REGISTRY``: the results tree(s) it is read from (each preset has
-its own results root), the function that renders it and the command that makes the tree.
+its own results root), the function that renders it and the command that makes the tree. The
+renderers are the generators' own functions (``g2p.summary``, ``g2p.limits``,
+``g2p.replication``, ``g2p.injury``, ``g2p bridge table``); a block's provenance line is what
+its tree says of itself (``summary.md``'s header: the study's config hash, the code hash of
+the job that wrote it, the commit), and what a block needs of the config (the authors'
+medians, the injury plan) comes from the config files of the tree's command, read beside the
+tree (``--root``) or here.
 
 - ``g2p docs`` rewrites every block and value whose tree exists; a block whose tree is
   missing is left as it is and listed with the command that makes the tree.
@@ -43,11 +49,15 @@ from collections import defaultdict
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import polars as pl
 
 from g2p import io
 from g2p.config import ConfigError
+
+if TYPE_CHECKING:
+    from g2p.summary import Claim
 
 DEG = 180.0 / math.pi
 TASKS = ("cyclical", "p2p")
@@ -96,13 +106,17 @@ class Tree:
     spec: TreeSpec
     path: Path
     config_dirs: tuple[Path, ...]
-    _frames: dict[str, pl.DataFrame] = field(default_factory=dict)
+    _memo: dict[tuple, Any] = field(default_factory=dict)
+
+    def memo(self, key: tuple, make: Callable[[], Any]) -> Any:
+        """``make()`` once per tree and key: the blocks of a tree share its tables."""
+        if key not in self._memo:
+            self._memo[key] = make()
+        return self._memo[key]
 
     def read(self, rel: str) -> pl.DataFrame:
         """A Parquet table of the tree (``io.read_parquet``: an unreadable file names itself)."""
-        if rel not in self._frames:
-            self._frames[rel] = io.read_parquet(self.path / rel)
-        return self._frames[rel]
+        return self.memo(("read", rel), lambda: io.read_parquet(self.path / rel))
 
     def cfg(self, files: Sequence[str] | None = None) -> dict:
         """The merged config of the tree's command (or of ``files``), from the first of
@@ -112,7 +126,7 @@ class Tree:
         files = tuple(files or self.spec.configs)
         for d in self.config_dirs:
             if all((d / c).is_file() for c in files):
-                return load(*(d / c for c in files))
+                return self.memo(("cfg", d, files), lambda d=d: load(*(d / c for c in files)))
         raise ConfigError(f"config files {list(files)} of {self.spec.root} not found under "
                           f"{', '.join(map(str, self.config_dirs))}")
 
@@ -229,7 +243,7 @@ def _tasks(df: pl.DataFrame) -> list[str]:
 def _headline(tree: Tree) -> pl.DataFrame:
     from g2p.summary import headline_table
 
-    return headline_table(tree.read("tables/backward.parquet"))
+    return tree.memo(("headline",), lambda: headline_table(tree.read("tables/backward.parquet")))
 
 
 def _authors(tree: Tree) -> Mapping[str, Mapping[str, float]]:
@@ -325,7 +339,7 @@ def lsq_gap(trees: Sequence[Tree]) -> str:
     return _f((b["mean_deg"] - b["lsq_mean_deg"]).abs().max())
 
 
-def _claim_count(anova: pl.DataFrame, claim: object, task: str, form: str = "linear",
+def _claim_count(anova: pl.DataFrame, claim: Claim, task: str, form: str = "linear",
                  flip: bool = False) -> tuple[int, int]:
     """(cells that hold, cells tested) of one claim on one task, by ``summary.case_holds``."""
     from g2p.stats import form_name
@@ -342,7 +356,7 @@ def _claim_count(anova: pl.DataFrame, claim: object, task: str, form: str = "lin
     return sum(case_holds(r) for r in records), len(records)
 
 
-def _claim_label(claim: object) -> str:
+def _claim_label(claim: Claim) -> str:
     return f"({'abcdefgh'[claim.number - 1]}) {claim.title}"
 
 
@@ -550,7 +564,8 @@ def lsq_within(trees: Sequence[Tree], margin: float = 0.10) -> str:
     within ``margin`` of its least-squares reference's."""
     k = n = 0
     for tree in trees:
-        ratio = (_body_cells(tree)["g2p"] / _body_cells(tree)["lsq"]).to_list()
+        cells = _body_cells(tree)
+        ratio = (cells["g2p"] / cells["lsq"]).to_list()
         k += sum(abs(r - 1) <= margin for r in ratio)
         n += len(ratio)
     return _of(k, n)
@@ -851,8 +866,8 @@ def parse(path: Path, text: str, registry: Mapping[str, Entry]) -> tuple[list[Bl
 
 @dataclass
 class Outcome:
-    """What ``run`` found: the rendered text of each name whose trees exist, the names whose
-    trees are missing (tree, what is missing, command) and the messages to print."""
+    """What ``render_all`` found: the rendered text of each name whose trees exist, and for
+    each name whose trees are missing, (tree, what is missing, the command that makes it)."""
 
     rendered: dict[str, str] = field(default_factory=dict)
     missing: dict[str, list[tuple[str, str, str]]] = field(default_factory=dict)
