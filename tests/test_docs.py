@@ -144,6 +144,20 @@ def test_an_incomplete_tree_is_missing_naming_what_it_lacks(tmp_path):
     assert rc == 0 and "is incomplete (no summary.md, tables/backward.parquet" in out, out
 
 
+def test_an_unreadable_tree_is_one_error_naming_the_file_and_nothing_is_written(tmp_path, capsys):
+    md = _page(tmp_path)
+    tree = tmp_path / "results" / "tiny"
+    (tree / "tables").mkdir(parents=True)
+    (tree / "summary.md").write_text("# s\n\n- config hash: `abc`\n")
+    for name in ("backward", "anova"):
+        (tree / "tables" / f"{name}.parquet").write_bytes(b"PAR1 not a table")
+    rc = docs.main([str(md), "--root", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert rc == 2 and len(err.strip().splitlines()) == 1, err
+    assert f"{tree / 'tables' / 'anova.parquet'} is unreadable" in err and "tiny.claim" in err
+    assert md.read_text() == PAGE
+
+
 @pytest.mark.parametrize("text, where", [
     ("# x\n\n<!-- g2p:begin no.such_block -->\n<!-- g2p:end no.such_block -->\n",
      "page.md:3: unknown block name 'no.such_block'"),
