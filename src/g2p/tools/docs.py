@@ -207,6 +207,8 @@ BRIDGE = TreeSpec("results/authors", ("config/config.yaml", "config/authors.yaml
 INJURY = TreeSpec("results/injury", ("config/config.yaml", "config/injury.yaml"), needs=(
     "injury/summary.md", "injury/recovery_summary.parquet", "injury/equivalence.parquet",
     "injury/survival.parquet"), provenance="injury/summary.md")
+AUDIT = TreeSpec("results/", needs=("audit/body.parquet",), provenance="audit/body.parquet",
+                 command="snakemake --cores 2 audit")
 MYOFINGER = _preset("results/myofinger", "config/myofinger.yaml")
 MYOELBOW = _preset("results/myoelbow", "config/myoelbow.yaml")
 DESIGN_MAPS = TreeSpec("docs/design_maps.jsonl", (), needs=("",), provenance=None,
@@ -526,6 +528,24 @@ def form_bound(task: str, form: str) -> Render:
     return render
 
 
+# --- the body audit (g2p.audit) -----------------------------------------------------------------
+
+def audit_table(trees: Sequence[Tree]) -> str:
+    """The body audit of the study's cases (``audit/body.parquet``; the injured cases it also
+    audits, for their leg's coverage, left out): mass, coverage, free postures, height."""
+    from g2p.stats import case_sort_key
+
+    a = trees[0].read("audit/body.parquet")
+    if "injured_leg" in a.columns:
+        a = a.filter(pl.col("injured_leg").is_null())
+    rows = [[r["case"], _f(r["total_mass_kg"]), _f(r["static_coverage"]),
+             _f(r["babble_coverage"]), _f(r["free_posture_fraction"]), _f(r["stand_height_m"])]
+            for r in sorted(a.iter_rows(named=True), key=lambda r: case_sort_key(r["case"]))]
+    head = ["case", "total mass (kg)", "static coverage", "babble coverage", "free postures",
+            "standing height (m)"]
+    return "\n".join(_table(head, rows))
+
+
 # --- other bodies (an MJCF body's study) -------------------------------------------------------
 
 #: An MJCF body's first case has no load: the quadruped's name for it (air) reads wrong there.
@@ -781,6 +801,7 @@ REGISTRY: dict[str, Entry] = {
     **_study("wide", WIDE),
     **_forms("nonlinear", NONLINEAR),
     **_forms("wide_nonlinear", WIDE_NONLINEAR),
+    "default.audit": Entry((AUDIT,), audit_table),
     "authors.replication": Entry((AUTHORS,), replication_authors),
     "authors.cells": Entry((AUTHORS,), replication_cells),
     "authors.claims": Entry((AUTHORS, DEFAULT), claims),
