@@ -77,6 +77,10 @@ class DocsError(ValueError):
 
 # --- trees ---------------------------------------------------------------------------------------
 
+#: What a study's blocks read: its summary (provenance), backward and ANOVA tables.
+STUDY = ("summary.md", "tables/backward.parquet", "tables/anova.parquet")
+
+
 @dataclass(frozen=True)
 class TreeSpec:
     """A results tree as the registry names it: its root relative to the project, the config
@@ -85,7 +89,7 @@ class TreeSpec:
 
     root: str
     configs: tuple[str, ...] = ("config/config.yaml",)
-    needs: tuple[str, ...] = ("summary.md", "tables/backward.parquet", "tables/anova.parquet")
+    needs: tuple[str, ...] = STUDY
     provenance: str | None = "summary.md"
     command: str | None = None
     in_project: bool = False  # committed files of the project (design runs), not under --root
@@ -190,7 +194,6 @@ def _preset(root: str, *files: str, needs: tuple[str, ...] | None = None) -> Tre
     return TreeSpec(root, ("config/config.yaml", *files), **kw)
 
 
-STUDY = TreeSpec.needs
 LIMITS = (*STUDY, "tables/ceiling.parquet", "tables/limits.parquet")
 DEFAULT = TreeSpec("results/")
 QUICK = _preset("results/quick", "config/quick.yaml")
@@ -211,11 +214,11 @@ AUDIT = TreeSpec("results/", needs=("audit/body.parquet",), provenance="audit/bo
                  command="snakemake --cores 2 audit")
 MYOFINGER = _preset("results/myofinger", "config/myofinger.yaml")
 MYOELBOW = _preset("results/myoelbow", "config/myoelbow.yaml")
-DESIGN_MAPS = TreeSpec("docs/design_maps.jsonl", (), needs=("",), provenance=None,
+DESIGN_MAPS = TreeSpec("docs/design_maps.jsonl", (), needs=(), provenance=None,
                        in_project=True,
                        command="g2p design maps docs/design/maps/*.yaml > docs/design_maps.jsonl")
 DESIGN_MAPS_WIDE = TreeSpec(
-    "docs/design_maps_wide.jsonl", (), needs=("",), provenance=None, in_project=True,
+    "docs/design_maps_wide.jsonl", (), needs=(), provenance=None, in_project=True,
     command="g2p design maps docs/design/maps/m[123]*.yaml --base config/config.yaml "
             "config/wide.yaml > docs/design_maps_wide.jsonl")
 
