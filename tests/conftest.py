@@ -1,4 +1,5 @@
-"""Shared fixtures: the study config (raw and typed) and the compiled bodies (each case once)."""
+"""Shared fixtures: the study config (raw and typed), the compiled bodies (each case once) and
+the tiny preset's finished results tree (run once per session)."""
 
 from __future__ import annotations
 
