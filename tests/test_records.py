@@ -217,5 +217,5 @@ def test_spread_report_of_a_root_against_itself_says_nothing_moved(tmp_path):
         io.write_parquet(df, tmp_path / "tables" / f"{name}.parquet", {})
     lines = compare.spread_report(tmp_path, tmp_path)
     paired = [line for line in lines if "paired by seed" in line]
-    assert len(paired) == 2 and all("in 0 of 0 groups (none moved;" in p for p in paired)
+    assert len(paired) == 2 and all("no group has a p" in p for p in paired)
     assert lines[-1] == "anova: 1 rows matched, stars changed in 0"
