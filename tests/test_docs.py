@@ -209,3 +209,14 @@ def test_the_design_blocks_equal_their_committed_json_lines():
     lines: list[str] = []
     rc = docs.run(md, ROOT, check=True, strict=True, project=ROOT, out=lines.append)
     assert rc == 0, "\n".join(lines)
+
+
+def test_g2p_docs_from_outside_the_checkout_reads_the_checkouts_docs(tmp_path, monkeypatch,
+                                                                      capsys):
+    """As every ``g2p`` command, ``g2p docs`` works from any directory: its default files and
+    trees are the checkout's (the README snippet runs it from a copy of a tree)."""
+    monkeypatch.chdir(tmp_path)
+    rc = docs.main(["--check"])
+    out = capsys.readouterr()
+    assert rc in (0, 1), out.err
+    assert "no README.md" not in out.err and "README.md" in out.out + out.err

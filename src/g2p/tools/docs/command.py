@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from g2p import io
+from g2p.config import project_root
 from g2p.tools.docs.registry import REGISTRY
 from g2p.tools.docs.trees import (
     ANY_MARK,
@@ -260,8 +261,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                          "tree is listed, and fails only with --strict)")
     ap.add_argument("--strict", action="store_true",
                     help="a missing tree fails too (exit 1)")
-    ap.add_argument("--root", type=Path, default=Path("."),
-                    help="the folder holding the results trees (default: here)")
+    ap.add_argument("--root", type=Path, default=None,
+                    help="the folder holding the results trees (default: here if this is a "
+                         "checkout, else the checkout holding this package)")
     ap.add_argument("--list", action="store_true",
                     help="list every block and value name, its trees and their commands")
     a = ap.parse_args(argv)
@@ -270,9 +272,12 @@ def main(argv: Sequence[str] | None = None) -> int:
             kind = "value" if e.value else "block"
             print(f"{name} ({kind}): " + "; ".join(f"{s.root} <- {s.make()}" for s in e.trees))
         return 0
+    here = Path.cwd()
+    checkout = project_root()
     try:
-        files = a.files or default_files(Path("."))
-        return run(files, a.root, a.check, a.strict)
+        files = a.files or default_files(here if (here / "README.md").is_file() else checkout)
+        root = a.root or (here if (here / "Snakefile").is_file() else checkout)
+        return run(files, root, a.check, a.strict)
     except DocsError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
