@@ -194,7 +194,12 @@ def validate(cfg: dict) -> dict:
     if errors:
         e = errors[0]
         if e.validator == "additionalProperties":
-            extra = sorted(set(e.instance) - set(e.schema.get("properties", {})))
+            patterns = [re.compile(p) for p in e.schema.get("patternProperties", {})]
+            extra = sorted(k for k in set(e.instance) - set(e.schema.get("properties", {}))
+                           if not any(p.search(k) for p in patterns))
+            if len(extra) == 1:  # the misspelled key itself, in full
+                where = f"{_path(e)}.{extra[0]}" if e.absolute_path else str(extra[0])
+                raise ConfigError(f"config key {where!r}: unknown key; allowed: {_allowed(e)}")
             raise ConfigError(f"config key {_path(e)!r}: unknown key(s) {extra}; allowed: "
                               f"{_allowed(e)}")
         if e.validator == "required":
@@ -239,8 +244,12 @@ def validate(cfg: dict) -> dict:
             Configuration.parse(videos[side])
         except ConfigError as err:
             raise ConfigError(f"config key 'render.videos.{side}': {err}") from None
-    ranges = [("body.leg.thigh_range", cfg["body"]["leg"]["thigh_range"]),
-              ("body.leg.shin_range", cfg["body"]["leg"]["shin_range"])]
+    # the joint ranges of the body and of each case that changes them
+    joints = {"body.leg": cfg["body"]["leg"], **{
+        f"cases.{c}.body.leg": {**cfg["body"]["leg"], **spec["body"]["leg"]}
+        for c, spec in cases.items() if "leg" in spec.get("body", {})}}
+    ranges = [(f"{where}.{j}", leg[j]) for where, leg in joints.items()
+              for j in ("thigh_range", "shin_range")]
     for t in ("cyclical", "p2p"):
         for j in ("thigh_range", "shin_range"):
             ranges.append((f"task.{t}.{j}", cfg["task"][t][j]))
@@ -260,11 +269,18 @@ def validate(cfg: dict) -> dict:
                                   f"study.curricula; allowed: {cfg['study']['curricula']}")
     for t in ("cyclical", "p2p"):  # a target the joint cannot reach is a config error
         for j in ("thigh_range", "shin_range"):
-            (lo, hi), (jlo, jhi) = cfg["task"][t][j], cfg["body"]["leg"][j]
-            if lo < jlo or hi > jhi:
-                raise ConfigError(f"config key 'task.{t}.{j}': [{lo}, {hi}] leaves the joint's "
-                                  f"range body.leg.{j} = [{jlo}, {jhi}]; allowed: a box inside "
-                                  "it (equal bounds allowed)")
+            for where, leg in joints.items():
+                (lo, hi), (jlo, jhi) = cfg["task"][t][j], leg[j]
+                if lo < jlo or hi > jhi:
+                    raise ConfigError(f"config key 'task.{t}.{j}': [{lo}, {hi}] leaves the "
+                                      f"joint's range {where}.{j} = [{jlo}, {jhi}]; allowed: "
+                                      "a box inside it (equal bounds allowed)")
+    for c, spec in cases.items():  # an injured muscle is changed by its injury alone
+        inj = spec.get("injury")
+        muscle = None if inj is None else f"{inj['leg']}_{inj['muscle']}"
+        if muscle in (spec.get("body", {}).get("muscles") or {}):
+            raise ConfigError(f"config key 'cases.{c}.body.muscles.{muscle}': the case's "
+                              "injury sets this muscle already; allowed: one of the two")
     return cfg
 
 

@@ -1,8 +1,9 @@
 """The body: one parametric description of the tendon-driven quadruped, built per case.
 
-Every number comes from the config's ``body`` section (``settings.BodySettings``); a case only
+Every number comes from the config's ``body`` section (``settings.BodySettings``); a case
 sets the root (fixed in ``air``, free in the sagittal plane plus roll on the floor), the floor,
-the load on the back and, optionally, one injured muscle (weakened, or cut). The MJCF is
+the load on the back and, optionally, one injured muscle (weakened, or cut) and a change of the
+body (``cases.<c>.body``: body keys of its own, per-leg and per-muscle numbers). The MJCF is
 generated in the style of MuJoCo Menagerie and dm_control: named default classes for each kind
 of element, one builder for the two leg segments, one naming convention (``{leg}_{part}``:
 ``rb_thigh``, ``rb_hip``, ``rb_site3``, ``rb_side1``, ``rb_tendon0``, ``rb_muscle0``,
@@ -16,6 +17,7 @@ parts and wrapping cylinders collide with the floor: what the authors' published
 
 from __future__ import annotations
 
+import dataclasses
 import xml.etree.ElementTree as ET
 from functools import lru_cache
 
@@ -24,7 +26,8 @@ import numpy as np
 
 from g2p.body.model import Body
 from g2p.names import LEGS, MUSCLES_PER_LEG, N_LEGS, QUADRUPED
-from g2p.settings import BodySettings, Case, Injury, LimbPose, TouchSite
+from g2p.settings import BodySettings, Case, LegChange, LimbPose, MuscleChange, TouchSite
+from g2p.settings.body import changed_body
 
 # Legs: name -> (sign of x of the hip, sign of y of the hip). Right is -y, back is -x.
 _LEG_SIGNS = {"rb": (-1, -1), "rf": (1, -1), "lb": (-1, 1), "lf": (1, 1)}
@@ -92,17 +95,22 @@ def _segment(parent: ET.Element, leg: str, part: str, pos, joint_range, damping,
              springref, wrap: str, end, sidesites, first_side: int, sites, first_site: int,
              rgba: str | None = None, foot_touch: tuple[float, float] | None = None,
              limb: LimbPose | None = None, radius: float = 0.0,
-             touch_site: TouchSite | None = None) -> ET.Element:
+             touch_site: TouchSite | None = None, armature: float | None = None,
+             density: float | None = None) -> ET.Element:
     """One leg segment (thigh or shin): hinge, wrapping cylinder, limb, foot, tendon sites.
 
     ``limb`` places the capsule (of ``radius``) by centre, pitch and half-length instead of
-    from the hinge to ``end``; ``touch_site`` places the foot's touch site likewise.
+    from the hinge to ``end``; ``touch_site`` places the foot's touch site likewise. A case's
+    leg change sets the hinge's ``armature`` and the segment's geoms' ``density`` (None: the
+    defaults'; nothing is written, so an unchanged body's MJCF stays as it was).
     """
     seg = _sub(parent, "body", name=f"{leg}_{part}", pos=pos)
     _sub(seg, "joint", class_="leg_joint", name=f"{leg}_{part}", range=joint_range,
-         damping=damping, stiffness=stiffness, springref=springref)
-    _sub(seg, "geom", class_="wrap", name=f"{leg}_{wrap}")
-    colour = {"rgba": rgba} if rgba else {}
+         damping=damping, stiffness=stiffness, springref=springref,
+         **({} if armature is None else {"armature": armature}))
+    dens = {} if density is None else {"density": density}
+    _sub(seg, "geom", class_="wrap", name=f"{leg}_{wrap}", **dens)
+    colour = {"rgba": rgba, **dens} if rgba else dens
     if limb is None:
         _sub(seg, "geom", class_="limb", name=f"{leg}_{part}",
              fromto=[0, 0, 0, end[0], 0, end[1]], **colour)
@@ -123,22 +131,34 @@ def _segment(parent: ET.Element, leg: str, part: str, pos, joint_range, damping,
     return seg
 
 
-def _force_fraction(injury: Injury | None, leg: str, muscle: int) -> float:
-    """Fraction of its healthy force a muscle has left in a case (1 unless it is injured)."""
-    if injury is None or (injury.leg, injury.muscle) != (leg, muscle):
-        return 1.0
-    return injury.fraction
+def _muscle_change(case: Case, leg: str, muscle: int) -> MuscleChange:
+    """What a case changes of one muscle: its ``body.muscles`` entry, or its injury (a force
+    fraction; a cut tendon carries nothing: no force and no stiffness of its own)."""
+    inj = case.injury
+    if inj is not None and (inj.leg, inj.muscle) == (leg, muscle):
+        return MuscleChange(force_scale=inj.fraction,
+                            tendon_stiffness=0.0 if inj.cut else None)
+    changes = case.body.muscles if case.body is not None else None
+    return (changes or {}).get(f"{leg}_{muscle}", MuscleChange())
 
 
-def _is_cut(injury: Injury | None, leg: str, muscle: int) -> bool:
-    """A cut tendon carries nothing: no muscle force and no stiffness of its own."""
-    return _force_fraction(injury, leg, muscle) == 0.0
+def _leg_change(case: Case, leg: str) -> LegChange:
+    changes = case.body.legs if case.body is not None else None
+    return (changes or {}).get(leg, LegChange())
+
+
+#: The leg's numbers a case's ``body.legs.<leg>`` sets in place (the others are attributes).
+_LEG_KEYS = ("thigh_damping", "shin_damping", "thigh_stiffness", "shin_stiffness",
+             "thigh_springref", "shin_springref")
 
 
 def _leg(torso: ET.Element, tendons: ET.Element, sensors: ET.Element, body: BodySettings,
-         leg: str, injury: Injury | None = None) -> None:
-    """One leg: torso sites, thigh and shin segments, its three tendons and its touch sensor."""
-    g = body.leg
+         leg: str, case: Case) -> None:
+    """One leg: torso sites, thigh and shin segments, its three tendons and its touch sensor,
+    with what the case changes of this leg and its muscles' tendons."""
+    own = _leg_change(case, leg)
+    g = dataclasses.replace(body.leg, **{k: getattr(own, k) for k in _LEG_KEYS
+                                          if getattr(own, k) is not None})
     sx, sy = _LEG_SIGNS[leg]
     hip = np.array([sx * body.hip.x, sy * body.hip.y, 0.0])
     for i, off in enumerate(g.torso_sites):
@@ -147,15 +167,18 @@ def _leg(torso: ET.Element, tendons: ET.Element, sensors: ET.Element, body: Body
     n_torso, n_thigh = len(g.torso_sites), len(g.thigh_sites)
     thigh = _segment(torso, leg, "thigh", hip, g.thigh_range, g.thigh_damping,
                      g.thigh_stiffness, g.thigh_springref, "hip", g.knee, g.thigh_sidesites, 0,
-                     g.thigh_sites, n_torso, limb=g.thigh_limb, radius=g.limb_radius)
+                     g.thigh_sites, n_torso, limb=g.thigh_limb, radius=g.limb_radius,
+                     armature=own.armature, density=own.thigh_density)
     _segment(thigh, leg, "shin", [g.knee[0], 0, g.knee[1]], g.shin_range, g.shin_damping,
              g.shin_stiffness, g.shin_springref, "knee", g.foot, g.shin_sidesites,
              len(g.thigh_sidesites), g.shin_sites, n_torso + n_thigh, rgba="0.9 0.6 0.6 1",
              foot_touch=g.touch_size, limb=g.shin_limb, radius=g.limb_radius,
-             touch_site=g.touch_site)
+             touch_site=g.touch_site, armature=own.armature, density=own.shin_density)
     for k, path in enumerate(g.tendon_paths):
+        stiffness = _muscle_change(case, leg, k).tendon_stiffness
+        stiffness = own.tendon_stiffness if stiffness is None else stiffness
         sp = _sub(tendons, "spatial", name=f"{leg}_tendon{k}",
-                  **({"stiffness": "0"} if _is_cut(injury, leg, k) else {}))
+                  **({} if stiffness is None else {"stiffness": stiffness}))
         for el in path:
             if el.startswith("S"):
                 _sub(sp, "site", site=f"{leg}_site{el[1:]}")
@@ -173,13 +196,16 @@ def build_mjcf(body: BodySettings, case: Case, lengthranges: np.ndarray | str | 
                torso_height: float | None = None) -> str:
     """MJCF text of the quadruped for one case.
 
-    An injured case (``case.injury``) has one muscle at ``fraction`` of the config's force;
-    at 0 (a cut) its tendon's stiffness is 0 as well.
+    A case's body change (``case.body``) sets its whole-body keys into ``body`` and its
+    per-leg and per-muscle numbers on those elements. An injured case (``case.injury``) has
+    one muscle at ``fraction`` of the config's force; at 0 (a cut) its tendon's stiffness
+    is 0 as well.
 
     Without ``lengthranges`` the muscles are left out (used to sweep the tendon lengths);
     ``COMPILER`` writes them without a length range, for MuJoCo's compiler to find.
     ``torso_height`` overrides the config's (the floor cases start with the feet on the floor).
     """
+    body = changed_body(body, case.body)
     root = ET.Element("mujoco", model=f"g2p_quadruped_{case.name}")
     _sub(root, "compiler", angle="radian", inertiafromgeom="true")
     _sub(root, "option", timestep=body.timestep, gravity=[0, 0, -body.gravity],
@@ -212,7 +238,7 @@ def build_mjcf(body: BodySettings, case: Case, lengthranges: np.ndarray | str | 
     tendons = _sub(root, "tendon")
     sensors = _sub(root, "sensor")
     for leg in LEGS:
-        _leg(t, tendons, sensors, body, leg, case.injury)
+        _leg(t, tendons, sensors, body, leg, case)
 
     if lengthranges is not None:
         mus = body.muscle
@@ -221,7 +247,8 @@ def build_mjcf(body: BodySettings, case: Case, lengthranges: np.ndarray | str | 
             # An injury scales the muscle's peak force F0: active and passive force alike
             # (MuJoCo's muscle scales both by F0); the geometry and length range are the
             # healthy ones, so the activation the map sends still means the same stretch.
-            force = mus.force * _force_fraction(case.injury, leg, k)
+            scale = _muscle_change(case, leg, k).force_scale
+            force = mus.force * (1.0 if scale is None else scale)
             lr = {} if isinstance(lengthranges, str) else {
                 "lengthrange": lengthranges[idx] * mus.gear}
             _sub(act, "muscle", name=f"{leg}_muscle{k}", tendon=f"{leg}_tendon{k}",
@@ -253,10 +280,11 @@ def tendon_length_ranges(model: mujoco.MjModel, qpos_start: int, n_grid: int) ->
 
 def _floor_start_height(body: BodySettings, case: Case) -> float:
     """Torso height at which the lowest foot of the initial posture is ``start_clearance`` up."""
-    probe = Case(name=case.name, fixed=True, floor=False, load_density=None)
+    probe = Case(name=case.name, fixed=True, floor=False, load_density=None, body=case.body)
     model = mujoco.MjModel.from_xml_string(build_mjcf(body, probe))
     d = mujoco.MjData(model)
     mujoco.mj_kinematics(model, d)
+    body = changed_body(body, case.body)  # a case that changes the legs' shape stands on them
     lowest = min(d.site_xpos[model.site(f"{n}_foot").id][2] for n in LEGS) - body.leg.limb_radius
     return body.torso.height - lowest + body.torso.start_clearance
 
@@ -271,17 +299,23 @@ def case_mjcf(body: BodySettings, case: Case) -> str:
 
     ``build`` compiles exactly this text; the renderer (``g2p.video``) adds its camera,
     light and floor texture to it, so a replay shows the simulated body and nothing else.
+
+    The length ranges are swept on the case's own body. The sweep reads positions only
+    (sites, wrapping cylinders, joint ranges), so an injury or a change of stiffness,
+    damping, force or density leaves them the healthy body's, bit for bit; a change of the
+    legs' shape or ranges sweeps its own.
     """
+    own = changed_body(body, case.body)
     if case.fixed:
         height = None
-    elif body.torso.start_height is not None:
-        height = body.torso.start_height
+    elif own.torso.start_height is not None:
+        height = own.torso.start_height
     else:
         height = _floor_start_height(body, case)
-    if body.muscle.lengthrange == COMPILER:
+    if own.muscle.lengthrange == COMPILER:
         return build_mjcf(body, case, COMPILER, torso_height=height)
     m0 = mujoco.MjModel.from_xml_string(build_mjcf(body, case, torso_height=height))
-    lr = tendon_length_ranges(m0, _qpos_start(case), body.muscle.lengthrange_grid)
+    lr = tendon_length_ranges(m0, _qpos_start(case), own.muscle.lengthrange_grid)
     return build_mjcf(body, case, lr, torso_height=height)
 
 

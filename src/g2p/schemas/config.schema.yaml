@@ -80,6 +80,120 @@ $defs:
       properties:
         range: {$ref: "#/$defs/range"}
         phase_rad: {type: number}
+  # One leg's own numbers in a case (cases.<case>.body.legs.<leg>)
+  leg_change:
+    type: object
+    additionalProperties: false
+    minProperties: 1
+    properties:
+      thigh_damping: {$ref: "#/$defs/nonneg"}
+      shin_damping: {$ref: "#/$defs/nonneg"}
+      thigh_stiffness: {$ref: "#/$defs/nonneg"}
+      shin_stiffness: {$ref: "#/$defs/nonneg"}
+      thigh_springref: {type: number}
+      shin_springref: {type: number}
+      armature: {$ref: "#/$defs/nonneg"}
+      tendon_stiffness: {$ref: "#/$defs/nonneg"}
+      thigh_density: {$ref: "#/$defs/pos"}
+      shin_density: {$ref: "#/$defs/pos"}
+  # The body's sections, without their required keys: a case's `body` changes some of them
+  # (body requires them all).
+  body_torso:
+    type: object
+    additionalProperties: false
+    properties:
+      half_size: {$ref: "#/$defs/triple_pos"}
+      height: {$ref: "#/$defs/pos"}
+      start_clearance: {$ref: "#/$defs/nonneg"}
+      start_height: {oneOf: [{type: "null"}, {$ref: "#/$defs/pos"}]}
+  body_hip:
+    type: object
+    additionalProperties: false
+    properties: {x: {$ref: "#/$defs/pos"}, y: {$ref: "#/$defs/pos"}}
+  body_load:
+    type: object
+    additionalProperties: false
+    properties:
+      half_size: {$ref: "#/$defs/triple_pos"}
+      pos: {oneOf: [{type: "null"}, {$ref: "#/$defs/triple"}]}
+  body_root:
+    type: object
+    additionalProperties: false
+    properties: {armature: {$ref: "#/$defs/nonneg"}, damping: {$ref: "#/$defs/nonneg"}}
+  body_visual:
+    type: object
+    additionalProperties: false
+    properties:
+      neck: {$ref: "#/$defs/visual_part"}
+      head: {$ref: "#/$defs/visual_part"}
+      tail: {$ref: "#/$defs/visual_part"}
+  body_contact:
+    type: object
+    additionalProperties: false
+    properties:
+      condim: {enum: [1, 3, 4, 6]}
+      friction: {$ref: "#/$defs/triple"}
+      solimp: {$ref: "#/$defs/triple"}
+      solref: {$ref: "#/$defs/pair"}
+      collide_visual: {type: boolean}
+      collide_wrap: {type: boolean}
+  body_leg:
+    type: object
+    additionalProperties: false
+    properties:
+      thigh_range: {$ref: "#/$defs/range"}
+      shin_range: {$ref: "#/$defs/range"}
+      thigh_damping: {$ref: "#/$defs/nonneg"}
+      shin_damping: {$ref: "#/$defs/nonneg"}
+      thigh_stiffness: {$ref: "#/$defs/nonneg"}
+      shin_stiffness: {$ref: "#/$defs/nonneg"}
+      thigh_springref: {type: number}
+      shin_springref: {type: number}
+      armature: {$ref: "#/$defs/nonneg"}
+      solimplimit: {$ref: "#/$defs/triple"}
+      solreflimit: {$ref: "#/$defs/pair"}
+      tendon_stiffness: {$ref: "#/$defs/nonneg"}
+      limb_radius: {$ref: "#/$defs/pos"}
+      wrap_radius: {$ref: "#/$defs/pos"}
+      wrap_half_length: {$ref: "#/$defs/pos"}
+      knee: {$ref: "#/$defs/pair"}
+      foot: {$ref: "#/$defs/pair"}
+      touch_size: {type: array, items: {$ref: "#/$defs/pos"}, minItems: 2, maxItems: 2}
+      torso_sites: {type: array, items: {$ref: "#/$defs/pair"}, minItems: 3, maxItems: 3}
+      thigh_sidesites: {type: array, items: {$ref: "#/$defs/pair"}, minItems: 2, maxItems: 2}
+      thigh_sites: {type: array, items: {$ref: "#/$defs/pair"}, minItems: 3, maxItems: 3}
+      shin_sidesites: {type: array, items: {$ref: "#/$defs/pair"}, minItems: 2, maxItems: 2}
+      shin_sites: {type: array, items: {$ref: "#/$defs/pair"}, minItems: 2, maxItems: 2}
+      tendon_paths:
+        type: array
+        minItems: 3
+        maxItems: 3
+        items:
+          type: array
+          minItems: 2
+          items: {type: string, pattern: "^(S[0-7]|(HIP|KNEE):[0-3])$"}
+      thigh_limb: {$ref: "#/$defs/limb_pose"}
+      shin_limb: {$ref: "#/$defs/limb_pose"}
+      touch_site:
+        oneOf:
+          - {type: "null"}
+          - type: object
+            additionalProperties: false
+            required: [pos, pitch]
+            properties:
+              pos: {$ref: "#/$defs/pair"}
+              pitch: {type: number}
+  body_muscle:
+    type: object
+    additionalProperties: false
+    properties:
+      force: {$ref: "#/$defs/pos"}
+      gear: {$ref: "#/$defs/pos"}
+      operating_range: {$ref: "#/$defs/range"}
+      timeconst: {type: array, items: {$ref: "#/$defs/pos"}, minItems: 2, maxItems: 2}
+      vmax: {$ref: "#/$defs/pos"}
+      lengthrange_grid: {type: integer, minimum: 2}
+      lengthrange: {enum: [sweep, compiler]}
 type: object
 additionalProperties: false
 required: [results_root, body, cases, task, babble, ann, feedback, learn, seeds, jobs, curricula,
@@ -101,114 +215,25 @@ properties:
       density: {$ref: "#/$defs/pos"}
       visual_density: {$ref: "#/$defs/pos"}
       torso:
-        type: object
-        additionalProperties: false
+        $ref: "#/$defs/body_torso"
         required: [half_size, height, start_clearance, start_height]
-        properties:
-          half_size: {$ref: "#/$defs/triple_pos"}
-          height: {$ref: "#/$defs/pos"}
-          start_clearance: {$ref: "#/$defs/nonneg"}
-          start_height: {oneOf: [{type: "null"}, {$ref: "#/$defs/pos"}]}
-      hip:
-        type: object
-        additionalProperties: false
-        required: [x, y]
-        properties: {x: {$ref: "#/$defs/pos"}, y: {$ref: "#/$defs/pos"}}
-      load:
-        type: object
-        additionalProperties: false
-        required: [half_size, pos]
-        properties:
-          half_size: {$ref: "#/$defs/triple_pos"}
-          pos: {oneOf: [{type: "null"}, {$ref: "#/$defs/triple"}]}
-      root:
-        type: object
-        additionalProperties: false
-        required: [armature, damping]
-        properties: {armature: {$ref: "#/$defs/nonneg"}, damping: {$ref: "#/$defs/nonneg"}}
-      visual:
-        type: object
-        additionalProperties: false
-        required: [neck, head, tail]
-        properties:
-          neck: {$ref: "#/$defs/visual_part"}
-          head: {$ref: "#/$defs/visual_part"}
-          tail: {$ref: "#/$defs/visual_part"}
+      hip: {$ref: "#/$defs/body_hip", required: [x, y]}
+      load: {$ref: "#/$defs/body_load", required: [half_size, pos]}
+      root: {$ref: "#/$defs/body_root", required: [armature, damping]}
+      visual: {$ref: "#/$defs/body_visual", required: [neck, head, tail]}
       contact:
-        type: object
-        additionalProperties: false
+        $ref: "#/$defs/body_contact"
         required: [condim, friction, solimp, solref, collide_visual, collide_wrap]
-        properties:
-          condim: {enum: [1, 3, 4, 6]}
-          friction: {$ref: "#/$defs/triple"}
-          solimp: {$ref: "#/$defs/triple"}
-          solref: {$ref: "#/$defs/pair"}
-          collide_visual: {type: boolean}
-          collide_wrap: {type: boolean}
       leg:
-        type: object
-        additionalProperties: false
+        $ref: "#/$defs/body_leg"
         required: [thigh_range, shin_range, thigh_damping, shin_damping, thigh_stiffness,
                    shin_stiffness, thigh_springref, shin_springref, armature, solimplimit,
                    solreflimit, tendon_stiffness, limb_radius, wrap_radius, wrap_half_length,
                    knee, foot, touch_size, torso_sites, thigh_sidesites, thigh_sites,
-                   shin_sidesites, shin_sites, tendon_paths, thigh_limb, shin_limb,
-                   touch_site]
-        properties:
-          thigh_range: {$ref: "#/$defs/range"}
-          shin_range: {$ref: "#/$defs/range"}
-          thigh_damping: {$ref: "#/$defs/nonneg"}
-          shin_damping: {$ref: "#/$defs/nonneg"}
-          thigh_stiffness: {$ref: "#/$defs/nonneg"}
-          shin_stiffness: {$ref: "#/$defs/nonneg"}
-          thigh_springref: {type: number}
-          shin_springref: {type: number}
-          armature: {$ref: "#/$defs/nonneg"}
-          solimplimit: {$ref: "#/$defs/triple"}
-          solreflimit: {$ref: "#/$defs/pair"}
-          tendon_stiffness: {$ref: "#/$defs/nonneg"}
-          limb_radius: {$ref: "#/$defs/pos"}
-          wrap_radius: {$ref: "#/$defs/pos"}
-          wrap_half_length: {$ref: "#/$defs/pos"}
-          knee: {$ref: "#/$defs/pair"}
-          foot: {$ref: "#/$defs/pair"}
-          touch_size: {type: array, items: {$ref: "#/$defs/pos"}, minItems: 2, maxItems: 2}
-          torso_sites: {type: array, items: {$ref: "#/$defs/pair"}, minItems: 3, maxItems: 3}
-          thigh_sidesites: {type: array, items: {$ref: "#/$defs/pair"}, minItems: 2, maxItems: 2}
-          thigh_sites: {type: array, items: {$ref: "#/$defs/pair"}, minItems: 3, maxItems: 3}
-          shin_sidesites: {type: array, items: {$ref: "#/$defs/pair"}, minItems: 2, maxItems: 2}
-          shin_sites: {type: array, items: {$ref: "#/$defs/pair"}, minItems: 2, maxItems: 2}
-          tendon_paths:
-            type: array
-            minItems: 3
-            maxItems: 3
-            items:
-              type: array
-              minItems: 2
-              items: {type: string, pattern: "^(S[0-7]|(HIP|KNEE):[0-3])$"}
-          thigh_limb: {$ref: "#/$defs/limb_pose"}
-          shin_limb: {$ref: "#/$defs/limb_pose"}
-          touch_site:
-            oneOf:
-              - {type: "null"}
-              - type: object
-                additionalProperties: false
-                required: [pos, pitch]
-                properties:
-                  pos: {$ref: "#/$defs/pair"}
-                  pitch: {type: number}
+                   shin_sidesites, shin_sites, tendon_paths, thigh_limb, shin_limb, touch_site]
       muscle:
-        type: object
-        additionalProperties: false
+        $ref: "#/$defs/body_muscle"
         required: [force, gear, operating_range, timeconst, vmax, lengthrange_grid, lengthrange]
-        properties:
-          force: {$ref: "#/$defs/pos"}
-          gear: {$ref: "#/$defs/pos"}
-          operating_range: {$ref: "#/$defs/range"}
-          timeconst: {type: array, items: {$ref: "#/$defs/pos"}, minItems: 2, maxItems: 2}
-          vmax: {$ref: "#/$defs/pos"}
-          lengthrange_grid: {type: integer, minimum: 2}
-          lengthrange: {enum: [sweep, compiler]}
       mjcf:
         description: >-
           a body read from an MJCF file instead of the parametric quadruped (null: the
@@ -279,6 +304,44 @@ properties:
               leg: {enum: [rb, rf, lb, lf]}
               muscle: {type: integer, minimum: 0, maximum: 2}
               fraction: {type: number, minimum: 0, maximum: 1}
+          body:
+            description: >-
+              what the case changes of the body: the body's own keys (deep-merged into body:,
+              its world keys timestep, gravity and integrator excepted), one leg's numbers
+              (legs.<leg>) and one muscle's (muscles.<leg>_<index in the leg>)
+            type: object
+            additionalProperties: false
+            minProperties: 1
+            properties:
+              density: {$ref: "#/$defs/pos"}
+              visual_density: {$ref: "#/$defs/pos"}
+              torso: {$ref: "#/$defs/body_torso"}
+              hip: {$ref: "#/$defs/body_hip"}
+              load: {$ref: "#/$defs/body_load"}
+              root: {$ref: "#/$defs/body_root"}
+              visual: {$ref: "#/$defs/body_visual"}
+              contact: {$ref: "#/$defs/body_contact"}
+              leg: {$ref: "#/$defs/body_leg"}
+              muscle: {$ref: "#/$defs/body_muscle"}
+              legs:
+                type: object
+                additionalProperties: false
+                properties:
+                  rb: {$ref: "#/$defs/leg_change"}
+                  rf: {$ref: "#/$defs/leg_change"}
+                  lb: {$ref: "#/$defs/leg_change"}
+                  lf: {$ref: "#/$defs/leg_change"}
+              muscles:
+                type: object
+                additionalProperties: false
+                patternProperties:
+                  "^(rb|rf|lb|lf)_[0-2]$":
+                    type: object
+                    additionalProperties: false
+                    minProperties: 1
+                    properties:
+                      force_scale: {$ref: "#/$defs/nonneg"}
+                      tendon_stiffness: {$ref: "#/$defs/nonneg"}
   task:
     type: object
     additionalProperties: false

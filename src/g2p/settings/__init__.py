@@ -26,18 +26,21 @@ from typing import Any, Union, get_args, get_origin, get_type_hints
 from g2p import config
 from g2p.config import ConfigError, configuration
 from g2p.settings.body import (
+    BodyChange,
     BodySettings,
     Case,
     Contact,
     Hip,
     Injury,
     Leg,
+    LegChange,
     LimbPose,
     Load,
     MjcfBody,
     MjcfLimb,
     MjcfLoad,
     Muscle,
+    MuscleChange,
     Root,
     Torso,
     TouchSite,
@@ -72,6 +75,7 @@ __all__ = [
     "Ann",
     "Audit",
     "Babble",
+    "BodyChange",
     "BodySettings",
     "Camera",
     "Case",
@@ -87,12 +91,14 @@ __all__ = [
     "JointBox",
     "Learn",
     "Leg",
+    "LegChange",
     "LimbPose",
     "Load",
     "MjcfBody",
     "MjcfLimb",
     "MjcfLoad",
     "Muscle",
+    "MuscleChange",
     "P2P",
     "Paper",
     "Replication",
@@ -235,6 +241,8 @@ def _build(tp: Any, value: Any, key: str) -> Any:
             return None
         (inner,) = [a for a in args if a is not type(None)]
         return _build(inner, value, key)
+    if tp is BodyChange:
+        return _body_change(value, key)
     if dataclasses.is_dataclass(tp):
         if not isinstance(value, Mapping):
             raise ConfigError(f"config key {key!r}: expected a mapping, got {value!r}")
@@ -264,6 +272,30 @@ def _build(tp: Any, value: Any, key: str) -> Any:
     if tp is str:
         return str(value)
     raise TypeError(f"no parser for {tp!r} (config key {key!r})")
+
+
+def _body_keys(tp: Any, value: Mapping[str, Any], path: str, key: str
+               ) -> list[tuple[str, Any]]:
+    """A case's whole-body keys as (dotted key, value typed as ``BodySettings`` types it):
+    a mapping under a section (``leg``) merges key by key, any other value replaces."""
+    hints = get_type_hints(tp)
+    out = []
+    for k, v in value.items():
+        sub, where = f"{path}.{k}" if path else k, f"{key}.{k}"
+        if dataclasses.is_dataclass(hints[k]) and isinstance(v, Mapping):
+            out += _body_keys(hints[k], v, sub, where)
+        else:
+            out.append((sub, _build(hints[k], v, where)))
+    return out
+
+
+def _body_change(value: Mapping[str, Any], key: str) -> BodyChange:
+    """A case's ``body``: whole-body keys, and the ``legs`` and ``muscles`` changes."""
+    whole = {k: v for k, v in value.items() if k not in ("legs", "muscles")}
+    groups = {g: None if value.get(g) is None else types.MappingProxyType(
+        {n: _build(tp, c, f"{key}.{g}.{n}") for n, c in value[g].items()})
+        for g, tp in (("legs", LegChange), ("muscles", MuscleChange))}
+    return BodyChange(keys=tuple(_body_keys(BodySettings, whole, "", key)), **groups)
 
 
 def _section(name: str, cfg: Mapping[str, Any]) -> Any:

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 
 @dataclass(frozen=True)
@@ -205,6 +207,74 @@ class Injury:
 
 
 @dataclass(frozen=True)
+class LegChange:
+    """One leg's own numbers in a case (``cases.<c>.body.legs.<leg>``; None: the body's).
+
+    ``thigh_density``/``shin_density`` set the density of that segment's geoms (its limb
+    capsule and wrapping cylinder), so its mass and inertia, not its shape.
+    """
+
+    thigh_damping: float | None = None
+    shin_damping: float | None = None
+    thigh_stiffness: float | None = None
+    shin_stiffness: float | None = None
+    thigh_springref: float | None = None
+    shin_springref: float | None = None
+    armature: float | None = None
+    tendon_stiffness: float | None = None  # the leg's three tendons
+    thigh_density: float | None = None
+    shin_density: float | None = None
+
+
+@dataclass(frozen=True)
+class MuscleChange:
+    """One muscle's own numbers in a case (``cases.<c>.body.muscles.<leg>_<k>``)."""
+
+    force_scale: float | None = None  # times body.muscle.force (active and passive alike)
+    tendon_stiffness: float | None = None  # its tendon's (None: the leg's)
+
+
+@dataclass(frozen=True)
+class BodyChange:
+    """What a case changes of the body (``cases.<c>.body``): whole-body keys deep-merged into
+    the config's ``body:`` (``keys``: dotted key and its typed value), and per-leg and
+    per-muscle numbers. Hashable (cases are cached): the mappings hash by their items."""
+
+    keys: tuple[tuple[str, Any], ...] = ()
+    legs: Mapping[str, LegChange] | None = None
+    muscles: Mapping[str, MuscleChange] | None = None  # by "<leg>_<index in the leg>"
+
+    def __hash__(self) -> int:
+        legs = None if self.legs is None else tuple(self.legs.items())
+        muscles = None if self.muscles is None else tuple(self.muscles.items())
+        return hash((self.keys, legs, muscles))
+
+    def names(self) -> tuple[str, ...]:
+        """Every key it sets, dotted from the case's ``body`` (for messages)."""
+        out = [k for k, _ in self.keys]
+        for group, changes in (("legs", self.legs), ("muscles", self.muscles)):
+            for name, change in (changes or {}).items():
+                out += [f"{group}.{name}.{f.name}" for f in dataclasses.fields(change)
+                        if getattr(change, f.name) is not None]
+        return tuple(out)
+
+
+def _replace_at(obj: Any, path: list[str], value: Any) -> Any:
+    if not path:
+        return value
+    head, *rest = path
+    return dataclasses.replace(obj, **{head: _replace_at(getattr(obj, head), rest, value)})
+
+
+def changed_body(body: BodySettings, change: BodyChange | None) -> BodySettings:
+    """``body`` with a case's whole-body keys set (its per-leg and per-muscle numbers are the
+    builder's to apply); ``body`` itself when the case changes none."""
+    for key, value in () if change is None else change.keys:
+        body = _replace_at(body, key.split("."), value)
+    return body
+
+
+@dataclass(frozen=True)
 class Case:
     """One environment: what a case can set (a new case is a config entry, not code)."""
 
@@ -214,5 +284,6 @@ class Case:
     load_density: float | None
     injury: Injury | None = None
     load_kg: float | None = None  # an MJCF body's load: this mass on body.mjcf.load.body
+    body: BodyChange | None = None  # None: the config's body as it is
 
 
