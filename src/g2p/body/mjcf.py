@@ -320,8 +320,8 @@ def model_layout(mjcf: MjcfBody) -> Layout:
 
 
 def _check_case(mjcf: MjcfBody | None, case: Case) -> None:
-    """A case an MJCF body can run (its own base, load by load_kg, no injury), or the
-    quadruped's (no load_kg)."""
+    """A case an MJCF body can run (its own base, load by load_kg, no injury, no body change),
+    or the quadruped's (no load_kg)."""
     key = f"cases.{case.name}"
     if mjcf is None:
         if case.load_kg is not None:
@@ -334,6 +334,9 @@ def _check_case(mjcf: MjcfBody | None, case: Case) -> None:
                           f"{case.fixed}, floor {case.floor}, load_density {case.load_density}")
     if case.injury is not None:
         raise ConfigError(f"config key '{key}.injury': not supported for an MJCF body yet")
+    if case.body is not None:  # the quadruped's keys: an MJCF body has none of them
+        raise ConfigError(f"config key '{key}.body.{case.body.names()[0]}': not supported for "
+                          "an MJCF body (a case's body change is the parametric quadruped's)")
 
 
 def check(body: BodySettings, cases: Mapping[str, Case], task: Tasks,
