@@ -15,7 +15,7 @@ for CHUNK, JOB in SEED_JOBS:
         params:
             **seed_params(CHUNK, JOB),
             code=code("babble.py"),
-            cfg=lambda w: sections("body", "cases", "babble"),
+            cfg=lambda w: sections("body", "cases", "babble", case=w.case),
         log:
             chunk_paths(logs("babble/{case}/seed{seed}.log"), JOB),
         group:
@@ -37,7 +37,7 @@ for CHUNK, JOB in SEED_JOBS:
         params:
             **seed_params(CHUNK, JOB),
             code=code("babble_repeat.py"),
-            cfg=lambda w: sections("body", "cases", "babble"),
+            cfg=lambda w: sections("body", "cases", "babble", case=w.case),
         log:
             chunk_paths(logs("babble/{case}/repeat{repeat}/seed{seed}.log"), JOB),
         wildcard_constraints:

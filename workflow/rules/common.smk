@@ -182,15 +182,34 @@ def case_subset(names):
     return {c: spec for c, spec in config["cases"].items() if c in names}
 
 
-def sections(*names, curriculum=None):
+def job_cases(case=None, curriculum=None):
+    """The study's cases a job holds in its `cases`: all of them, except that a case that
+    changes the body (`cases.<c>.body`) enters only the jobs that run it (its own babbling,
+    its curricula's jobs, and every job when it is the scaling case), so a changed body
+    reruns exactly its jobs. The default study has no such case: its jobs' params stay."""
+    if case is not None:
+        runs = {case}
+    elif curriculum is not None:
+        runs = {*config["curricula"][curriculum], config["learn"]["scaling_case"]}
+    else:
+        runs = None
+    return {
+        c: spec
+        for c, spec in case_subset(STUDY_CASES).items()
+        if "body" not in spec or runs is None or c in runs
+    }
+
+
+def sections(*names, curriculum=None, case=None):
     """The config subset a job depends on: its params, so a change reruns only its dependants.
 
-    `cases` holds only the study's cases (STUDY_CASES)."""
+    `cases` holds only the study's cases (STUDY_CASES), and of those that change the body only
+    the ones the job runs (`case`, or `curriculum`'s: job_cases)."""
     out = {n: config[n] for n in names}
     if "body" in out and MODEL_DIGEST is not None:
         out["body_model"] = MODEL_DIGEST
     if "cases" in out:
-        out["cases"] = case_subset(STUDY_CASES)
+        out["cases"] = job_cases(case, curriculum)
     if curriculum is not None:
         out["curricula"] = {curriculum: config["curricula"][curriculum]}
     return out
