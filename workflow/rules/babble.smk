@@ -61,7 +61,14 @@ for CHUNK, JOB in SEED_JOBS:
         params:
             **seed_params(CHUNK, JOB),
             code=code("scaling_babble.py"),
-            cfg=lambda w: sections("body", "cases", "babble", "learn", curriculum=w.curriculum),
+            cfg=lambda w: sections(
+                "body",
+                "cases",
+                "babble",
+                "learn",
+                curriculum=w.curriculum,
+                case=config["learn"]["scaling_case"],
+            ),
         log:
             chunk_paths(logs("scaling/{curriculum}/seed{seed}.log"), JOB),
         group:

@@ -183,10 +183,11 @@ def case_subset(names):
 
 
 def job_cases(case=None, curriculum=None):
-    """The study's cases a job holds in its `cases`: all of them, except that a case that
-    changes the body (`cases.<c>.body`) enters only the jobs that run it (its own babbling,
-    its curricula's jobs, and every job when it is the scaling case), so a changed body
-    reruns exactly its jobs. The default study has no such case: its jobs' params stay."""
+    """The study's cases a job holds in its `cases`: all of them, but a case's body change
+    (`cases.<c>.body`) only in the jobs that run that case (its own babblings, its curricula's
+    jobs, and every job when it is the scaling case): the other jobs hold the case without it,
+    as it was before, so adding or changing a body change reruns exactly that case's jobs.
+    The default study has no such change: its jobs' params stay."""
     if case is not None:
         runs = {case}
     elif curriculum is not None:
@@ -194,17 +195,16 @@ def job_cases(case=None, curriculum=None):
     else:
         runs = None
     return {
-        c: spec
+        c: spec if runs is None or c in runs else {k: v for k, v in spec.items() if k != "body"}
         for c, spec in case_subset(STUDY_CASES).items()
-        if "body" not in spec or runs is None or c in runs
     }
 
 
 def sections(*names, curriculum=None, case=None):
     """The config subset a job depends on: its params, so a change reruns only its dependants.
 
-    `cases` holds only the study's cases (STUDY_CASES), and of those that change the body only
-    the ones the job runs (`case`, or `curriculum`'s: job_cases)."""
+    `cases` holds only the study's cases (STUDY_CASES), the body changes only of those the job
+    runs (`case`, or `curriculum`'s: job_cases)."""
     out = {n: config[n] for n in names}
     if "body" in out and MODEL_DIGEST is not None:
         out["body_model"] = MODEL_DIGEST
