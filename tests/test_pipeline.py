@@ -791,6 +791,21 @@ def test_a_case_outside_the_study_reruns_only_its_audit(tiny_ref, tmp_path):
     assert [w for r, w in jobs if r == "audit_case"] == [{"case": "moon"}]
 
 
+def test_a_cases_body_change_reruns_only_that_cases_jobs(tiny_ref, tmp_path):
+    """A body change added to the tiny study's air case (cases.air.body) reruns air's babbling
+    and audit and the curriculum's runs that walk it, not the floor's babbling nor the
+    scaling babbling (on the floor): the other jobs hold air as it was."""
+    work = copy_run(tiny_ref, tmp_path / "body_change")
+    extra = work / "config" / "test_body_change.yaml"
+    extra.write_text("cases:\n  air: {body: {legs: {rb: {thigh_damping: 0.2}}}}\n")
+    proc = smk(work, "-n", *TINY, "config/test_body_change.yaml")
+    jobs = dry_run_jobs(proc.stdout + proc.stderr)
+    assert [w["case"] for r, w in jobs if r == "babble"] == ["air"], jobs
+    assert [w for r, w in jobs if r == "audit_case"] == [{"case": "air"}], jobs
+    assert "scaling_babble" not in {r for r, _ in jobs}, jobs
+    assert {"learn", "backward"} <= {r for r, _ in jobs}, jobs
+
+
 # --- 11. the injury study end to end ---------------------------------------------------------
 
 INJURY_TINY = ("--configfile", "config/config.yaml", "config/injury.yaml",
