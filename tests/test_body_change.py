@@ -155,6 +155,7 @@ def test_a_misspelled_key_is_one_error_naming_it(cfg, body, key):
         settings.validate(_with_case(cfg, {"body": body}))
     line = config.error_line(err.value)
     assert f"key '{key}': unknown key" in line and "\n" not in line
+    assert line.count("unknown key") == 1
 
 
 def test_a_bad_value_names_its_key(cfg):

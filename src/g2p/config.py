@@ -199,7 +199,8 @@ def validate(cfg: dict) -> dict:
                            if not any(p.search(k) for p in patterns))
             if len(extra) == 1:  # the misspelled key itself, in full
                 where = f"{_path(e)}.{extra[0]}" if e.absolute_path else str(extra[0])
-                raise ConfigError(f"config key {where!r}: unknown key; allowed: {_allowed(e)}")
+                raise ConfigError(f"config key {where!r}: unknown key {extra[0]!r} in "
+                                  f"{_path(e)!r}; allowed: {_allowed(e)}")
             raise ConfigError(f"config key {_path(e)!r}: unknown key(s) {extra}; allowed: "
                               f"{_allowed(e)}")
         if e.validator == "required":
