@@ -182,3 +182,31 @@ def test_an_mjcf_body_refuses_a_body_change():
 
     fails({"cases": {"air": {"body": {"legs": {"rb": {"thigh_damping": 2.0}}}}}},
           "'cases.air.body.legs.rb.thigh_damping'", "not supported for an MJCF body")
+
+
+def test_the_audit_reads_the_cases_own_torso(cfg, monkeypatch, tmp_path):
+    """A case that changes the torso's size is audited with its own torso height."""
+    from g2p.analysis import audit
+    from g2p.pipeline.jobs import audit_case_job
+
+    half = list(cfg["body"]["torso"]["half_size"])
+    half[2] *= 2
+    raw = _with_case(cfg, {"body": {"torso": {"half_size": half}}})
+    seen = []
+
+    def stop(*args, **kwargs):
+        seen.append(args[4])
+        raise RuntimeError("stop")
+
+    monkeypatch.setattr(audit, "audit_case", stop)
+    with pytest.raises(RuntimeError, match="stop"):
+        audit_case_job(raw, "stiff", tmp_path / "row.parquet", tmp_path / "postures.parquet")
+    assert seen == [half[2]]
+
+
+def test_the_schema_names_the_layouts_legs(cfg):
+    from g2p.config import load_schema
+    from g2p.names import LEGS
+
+    case = load_schema()["properties"]["cases"]["patternProperties"]["^[A-Za-z0-9_]+$"]
+    assert tuple(case["properties"]["body"]["properties"]["legs"]["properties"]) == LEGS

@@ -366,12 +366,14 @@ def audit_case_job(cfg: Mapping, case: str, out_row: str | Path, out_postures: s
     from g2p.analysis import audit
     from g2p.body.cases import load_case
     from g2p.learning.babble import n_steps
+    from g2p.settings.body import changed_body
 
     s = settings.from_config(cfg)
     body = load_case(s, case)
     q_cols = list(body.layout.q_cols)
+    own = changed_body(s.body, s.case(case).body)  # the torso of the case's own body
     row, q_hold, q_babble = audit.audit_case(body, s.audit, s.babble,
-                                             s.task.cyclical, s.body.torso.half_size[2],
+                                             s.task.cyclical, own.torso.half_size[2],
                                              s.audit.seed, s.case(case).injury)
     meta = job_meta(cfg, s.audit.seed, code, stage="audit", case=case)
     io.write_parquet(pl.DataFrame([row.as_dict()], schema=audit.AUDIT_SCHEMA), out_row, meta)

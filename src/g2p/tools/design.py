@@ -63,12 +63,14 @@ def screen_candidate(paths: tuple[str, ...], seed: int) -> dict:
     """Audit every case and learn one curriculum (best configuration) for one candidate."""
     from g2p.analysis import audit
     from g2p.body.cases import load_case
+    from g2p.settings.body import changed_body
 
     s, r = _learn_best(paths, "cyclical", seed)
     out: dict = {"candidate": Path(paths[-1]).stem, "seed": seed, "audit": {}}
     for case in s.cases:
+        half = changed_body(s.body, s.case(case).body).torso.half_size[2]
         row, _, _ = audit.audit_case(load_case(s, case), s.audit, s.babble, s.task.cyclical,
-                                     s.body.torso.half_size[2], s.audit.seed)
+                                     half, s.audit.seed)
         out["audit"][case] = {k: round(v, 3) for k, v in row.as_dict().items() if k != "case"}
     out["g2p_deg"] = {a.case: round(a.rmse_rad * DEG, 2) for a in r.backward}
     out["lsq_deg"] = {a.case: round(a.rmse_rad * DEG, 2) for a in r.reference}
