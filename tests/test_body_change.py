@@ -14,12 +14,14 @@ from g2p import config, settings
 from g2p.body.quadruped import build, case_mjcf
 from g2p.config import ConfigError
 
-# What a mass implies besides the segment's own mass: its inertia, and what MuJoCo computes
-# from the masses at qpos0 (subtree masses, invweights, the joint-space inertia's diagonal,
-# acc0, and the light's offset from the whole body's centre of mass).
-MASS_IMPLIES = {"body_mass", "body_inertia", "body_subtreemass", "body_invweight0",
-                "dof_invweight0", "tendon_invweight0", "actuator_acc0", "dof_M0",
-                "light_poscom0"}
+# What MuJoCo computes from the joint-space inertia at qpos0 (an armature adds to it): its
+# diagonal, the invweights and acc0.
+INERTIA_IMPLIES = {"dof_M0", "body_invweight0", "dof_invweight0", "tendon_invweight0",
+                   "actuator_acc0"}
+# What a mass implies besides the segment's own mass: its inertia, the subtree masses, the
+# light's offset from the whole body's centre of mass, and the above.
+MASS_IMPLIES = {"body_mass", "body_inertia", "body_subtreemass", "light_poscom0",
+                *INERTIA_IMPLIES}
 
 
 def _arrays(model: mujoco.MjModel) -> dict[str, np.ndarray]:
@@ -76,6 +78,24 @@ def test_one_legs_joint_damping_and_spring(s):
     diff = np.flatnonzero(other.jnt_stiffness != base.jnt_stiffness)
     assert diff.tolist() == [shin.id] and other.jnt_stiffness[shin.id] == 3.0
     assert other.body_pos[other.body("torso").id][2] == base.body_pos[base.body("torso").id][2]
+
+
+@pytest.mark.parametrize(("change", "array", "value", "implies"), [
+    ({"armature": 0.05}, "dof_armature", 0.05, INERTIA_IMPLIES),
+    # MuJoCo takes a tendon spring's rest length at the joints' spring pose (qpos_spring)
+    ({"thigh_springref": -0.3}, "qpos_spring", -0.3, {"tendon_lengthspring"}),
+    ({"tendon_stiffness": 80.0}, "tendon_stiffness", 80.0, set()),
+])
+def test_one_legs_armature_springref_and_tendons(s, change, array, value, implies):
+    base = _compiled(s, s.case("air"))
+    other = _compiled(s, _case(s, "air", {"legs": {"lb": change}}))
+    assert _changed(base, other) == {array, *implies}
+    m = other
+    rows = {"dof_armature": [int(m.joint(f"lb_{p}").dofadr[0]) for p in ("thigh", "shin")],
+            "qpos_spring": [int(m.joint("lb_thigh").qposadr[0])],
+            "tendon_stiffness": [m.tendon(f"lb_tendon{k}").id for k in range(3)]}[array]
+    diff = np.flatnonzero(getattr(other, array) != getattr(base, array))
+    assert diff.tolist() == rows and np.all(getattr(other, array)[rows] == value)
 
 
 def test_one_muscles_force_and_tendon(s):
