@@ -15,7 +15,7 @@ for CHUNK, JOB in SEED_JOBS:
         params:
             **seed_params(CHUNK, JOB),
             code=code("babble.py"),
-            cfg=lambda w: sections("body", "cases", "babble"),
+            cfg=lambda w: sections("body", "cases", "babble", case=w.case),
         log:
             chunk_paths(logs("babble/{case}/seed{seed}.log"), JOB),
         group:
@@ -37,7 +37,7 @@ for CHUNK, JOB in SEED_JOBS:
         params:
             **seed_params(CHUNK, JOB),
             code=code("babble_repeat.py"),
-            cfg=lambda w: sections("body", "cases", "babble"),
+            cfg=lambda w: sections("body", "cases", "babble", case=w.case),
         log:
             chunk_paths(logs("babble/{case}/repeat{repeat}/seed{seed}.log"), JOB),
         wildcard_constraints:
@@ -61,7 +61,14 @@ for CHUNK, JOB in SEED_JOBS:
         params:
             **seed_params(CHUNK, JOB),
             code=code("scaling_babble.py"),
-            cfg=lambda w: sections("body", "cases", "babble", "learn", curriculum=w.curriculum),
+            cfg=lambda w: sections(
+                "body",
+                "cases",
+                "babble",
+                "learn",
+                curriculum=w.curriculum,
+                case=config["learn"]["scaling_case"],
+            ),
         log:
             chunk_paths(logs("scaling/{curriculum}/seed{seed}.log"), JOB),
         group:

@@ -182,15 +182,34 @@ def case_subset(names):
     return {c: spec for c, spec in config["cases"].items() if c in names}
 
 
-def sections(*names, curriculum=None):
+def job_cases(case=None, curriculum=None):
+    """The study's cases a job holds in its `cases`: all of them, but a case's body change
+    (`cases.<c>.body`) only in the jobs that run that case (its own babblings, its curricula's
+    jobs, and every job when it is the scaling case): the other jobs hold the case without it,
+    as it was before, so adding or changing a body change reruns exactly that case's jobs.
+    The default study has no such change: its jobs' params stay."""
+    if case is not None:
+        runs = {case}
+    elif curriculum is not None:
+        runs = {*config["curricula"][curriculum], config["learn"]["scaling_case"]}
+    else:
+        runs = None
+    return {
+        c: spec if runs is None or c in runs else {k: v for k, v in spec.items() if k != "body"}
+        for c, spec in case_subset(STUDY_CASES).items()
+    }
+
+
+def sections(*names, curriculum=None, case=None):
     """The config subset a job depends on: its params, so a change reruns only its dependants.
 
-    `cases` holds only the study's cases (STUDY_CASES)."""
+    `cases` holds only the study's cases (STUDY_CASES), the body changes only of those the job
+    runs (`case`, or `curriculum`'s: job_cases)."""
     out = {n: config[n] for n in names}
     if "body" in out and MODEL_DIGEST is not None:
         out["body_model"] = MODEL_DIGEST
     if "cases" in out:
-        out["cases"] = case_subset(STUDY_CASES)
+        out["cases"] = job_cases(case, curriculum)
     if curriculum is not None:
         out["curricula"] = {curriculum: config["curricula"][curriculum]}
     return out
