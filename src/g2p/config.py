@@ -25,6 +25,12 @@ ANNS: tuple[str, ...] = ("single", "multi", "hybrid")
 #: The inverse map's hidden-layer activations (``ann.activation``): ``linear`` (the paper's; the
 #: whole net is then affine) or a saturating nonlinearity.
 ACTIVATIONS: tuple[str, ...] = ("linear", "tanh", "logistic")
+#: The data policies (``learn.data``, a configuration's ``data``): which rows a retraining reads.
+#: ``keep_all`` (the paper's: every row so far), ``window`` (the newest rows), ``decay`` (every
+#: row, weighted by its age); docs/methods.md, Data policies.
+DATA_POLICIES: tuple[str, ...] = ("keep_all", "window", "decay")
+#: Each policy's parameter under ``learn.data`` (keep_all has none).
+POLICY_PARAMETER: dict[str, str] = {"window": "window_rows", "decay": "half_life_rows"}
 
 
 class ConfigError(ValueError):
@@ -58,6 +64,24 @@ def check_activation(activation: str) -> None:
                           f"allowed: {list(ACTIVATIONS)}")
 
 
+def check_data_policy(policy: str, window_rows: int | None = None,
+                      half_life_rows: float | None = None) -> None:
+    """The one check of a data policy: a known name, and the parameter it needs, in range."""
+    if policy not in DATA_POLICIES:
+        raise ConfigError(f"config key 'learn.data.policy': unknown data policy {policy!r}; "
+                          f"allowed: {list(DATA_POLICIES)}")
+    given = {"window_rows": window_rows, "half_life_rows": half_life_rows}
+    for key, value in given.items():
+        if value is not None and not (isinstance(value, int | float) and math.isfinite(value)
+                                      and value > 0):
+            raise ConfigError(f"config key 'learn.data.{key}': value {value!r} is not "
+                              "allowed; allowed: a positive number")
+    key = POLICY_PARAMETER.get(policy)
+    if key is not None and given[key] is None:
+        raise ConfigError(f"config key 'learn.data.{key}' is missing; data policy {policy!r} "
+                          "needs it")
+
+
 def check_batch_block(batch_size: int, batch_block: int) -> None:
     """The one check of ``ann.batch_block``: the blocks must tile a minibatch exactly."""
     if batch_block < 1 or batch_size % batch_block:
@@ -67,17 +91,22 @@ def check_batch_block(batch_size: int, batch_block: int) -> None:
 
 @dataclass(frozen=True)
 class Configuration:
-    """One level of each factor: position-error feedback, tactile input, ANN structure, and
-    the map's form (``activation``: ``linear``, the paper's affine map, or a nonlinear one)."""
+    """One level of each factor: position-error feedback, tactile input, ANN structure, the
+    map's form (``activation``: ``linear``, the paper's affine map, or a nonlinear one) and
+    the data policy (``data``: ``keep_all``, the paper's, or one that forgets old rows)."""
 
     feedback: bool
     tactile: bool
     ann: str
     activation: str = "linear"
+    data: str = "keep_all"
 
     def __post_init__(self) -> None:
         check_ann(self.ann, self.tactile)
         check_activation(self.activation)
+        if self.data not in DATA_POLICIES:
+            raise ConfigError(f"unknown data policy {self.data!r}; allowed: "
+                              f"{list(DATA_POLICIES)}")
 
     @property
     def linear(self) -> bool:
@@ -86,28 +115,37 @@ class Configuration:
     @property
     def name(self) -> str:
         """Readable, path-safe name, for example ``fb1-tac1-multi``; a nonlinear map's ends in
-        its activation (``fb1-tac1-multi-tanh``), so a linear one keeps the paper's name."""
-        base = f"fb{int(self.feedback)}-tac{int(self.tactile)}-{self.ann}"
-        return base if self.linear else f"{base}-{self.activation}"
+        its activation (``fb1-tac1-multi-tanh``), then a policy other than ``keep_all`` in its
+        name (``fb1-tac1-multi-window``), so the paper's configurations keep their names."""
+        name = f"fb{int(self.feedback)}-tac{int(self.tactile)}-{self.ann}"
+        if not self.linear:
+            name = f"{name}-{self.activation}"
+        return name if self.data == "keep_all" else f"{name}-{self.data}"
 
     @classmethod
     def parse(cls, name: str) -> Configuration:
         parts = name.split("-")
-        if (len(parts) not in (3, 4) or parts[0] not in ("fb0", "fb1")
-                or parts[1] not in ("tac0", "tac1")
-                or (len(parts) == 4 and parts[3] in ("", "linear"))):
+        fb, tac, ann, *rest = parts + [""] * (3 - len(parts))
+        act = rest.pop(0) if rest and rest[0] in ACTIVATIONS[1:] else "linear"
+        data = rest.pop(0) if rest and rest[0] in DATA_POLICIES[1:] else "keep_all"
+        if len(parts) < 3 or rest or fb not in ("fb0", "fb1") or tac not in ("tac0", "tac1"):
             raise ConfigError(f"bad configuration name {name!r}; expected fb{{0,1}}-tac{{0,1}}-"
-                              f"{{{','.join(ANNS)}}}[-{{{','.join(ACTIVATIONS[1:])}}}], for "
-                              "example fb1-tac1-multi or fb1-tac1-multi-tanh")
-        fb, tac, ann, *act = parts
-        return cls(feedback=fb == "fb1", tactile=tac == "tac1", ann=ann,
-                   activation=act[0] if act else "linear")
+                              f"{{{','.join(ANNS)}}}[-{{{','.join(ACTIVATIONS[1:])}}}]"
+                              f"[-{{{','.join(DATA_POLICIES[1:])}}}], for example "
+                              "fb1-tac1-multi, fb1-tac1-multi-tanh or fb1-tac1-multi-window")
+        return cls(feedback=fb == "fb1", tactile=tac == "tac1", ann=ann, activation=act,
+                   data=data)
 
     def as_dict(self) -> dict:
-        """The run's labels: a nonlinear map's carry its ``activation`` (a linear one's rows
-        are the paper's, without the column; ``tables.with_activation`` fills it)."""
-        labels = {"feedback": self.feedback, "tactile": self.tactile, "ann": self.ann}
-        return labels if self.linear else {**labels, "activation": self.activation}
+        """The run's labels: a nonlinear map's carry its ``activation``, a policy other than
+        ``keep_all`` its ``data`` (the paper's rows have neither column;
+        ``stats.stack_runs`` fills them)."""
+        labels: dict = {"feedback": self.feedback, "tactile": self.tactile, "ann": self.ann}
+        if not self.linear:
+            labels["activation"] = self.activation
+        if self.data != "keep_all":
+            labels["data"] = self.data
+        return labels
 
 
 def load_schema() -> dict:
@@ -220,11 +258,15 @@ def validate(cfg: dict) -> dict:
     if cfg["learn"]["scaling_case"] not in cases:
         raise ConfigError(f"config key 'learn.scaling_case': {cfg['learn']['scaling_case']!r} "
                           f"is not a defined case; allowed: {sorted(cases)}")
+    data = cfg["learn"].get("data", {})
+    check_data_policy(data.get("policy", "keep_all"), data.get("window_rows"),
+                      data.get("half_life_rows"))
     for i, c in enumerate(cfg["study"]["configurations"]):
         try:
-            configuration(c, cfg["ann"]["activation"])
+            conf = configuration(c, cfg["ann"]["activation"], default_data(cfg))
         except ConfigError as err:
             raise ConfigError(f"config key 'study.configurations.{i}': {err}") from None
+        check_data_policy(conf.data, data.get("window_rows"), data.get("half_life_rows"))
     names = [c.name for c in configurations(cfg)]
     if len(set(names)) < len(names):
         dup = sorted({n for n in names if names.count(n) > 1})
@@ -339,13 +381,23 @@ def config_hash(section: object) -> str:
 
 
 def configurations(cfg: dict) -> list[Configuration]:
-    """The study's configurations; one without ``activation`` has ``ann.activation``'s."""
-    return [configuration(c, cfg["ann"]["activation"]) for c in cfg["study"]["configurations"]]
+    """The study's configurations; one without ``activation`` has ``ann.activation``'s, one
+    without ``data`` ``learn.data.policy``'s."""
+    return [configuration(c, cfg["ann"]["activation"], default_data(cfg))
+            for c in cfg["study"]["configurations"]]
 
 
-def configuration(entry: dict, default_activation: str) -> Configuration:
-    """A ``study.configurations`` entry; its map's form defaults to ``ann.activation``."""
-    return Configuration(**{"activation": default_activation, **entry})
+def default_data(cfg: dict) -> str:
+    """The data policy of a configuration that names none: ``learn.data.policy``, else
+    ``keep_all`` (the paper's)."""
+    return cfg.get("learn", {}).get("data", {}).get("policy", "keep_all")
+
+
+def configuration(entry: dict, default_activation: str,
+                  default_policy: str = "keep_all") -> Configuration:
+    """A ``study.configurations`` entry; its map's form defaults to ``ann.activation``, its
+    data policy to ``learn.data.policy``."""
+    return Configuration(**{"activation": default_activation, "data": default_policy, **entry})
 
 
 def rng(seed: int, *stream: str | int) -> np.random.Generator:

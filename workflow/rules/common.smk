@@ -15,7 +15,7 @@ import g2p.analysis.stats as g2p_stats
 from g2p.pipeline import reporting, runlock, scheduling
 from g2p.pipeline.codehash import script_hash
 from g2p.pipeline.invocation import command_line
-from g2p.config import ACTIVATIONS, ANNS, Configuration
+from g2p.config import ACTIVATIONS, ANNS, DATA_POLICIES, POLICY_PARAMETER, Configuration
 from g2p.pipeline.planning import alone_seeds, seed_job_rule, seed_jobs
 from g2p.settings import TASKS, repeats, stage_key
 from g2p.body.check import validate as validate_config
@@ -138,7 +138,8 @@ RUN = os.path.join(ROOT, "runs", "{curriculum}", "{task}", "{configuration}", "s
 wildcard_constraints:
     curriculum="[A-Za-z0-9_]+",
     task="|".join(TASKS),
-    configuration="fb[01]-tac[01]-(" + "|".join(ANNS) + ")(-(" + "|".join(ACTIVATIONS[1:]) + "))?",
+    configuration="fb[01]-tac[01]-(" + "|".join(ANNS) + ")(-(" + "|".join(ACTIVATIONS[1:])
+    + "))?(-(" + "|".join(DATA_POLICIES[1:]) + "))?",
     seed=r"\d+",
     case="|".join(config["cases"]),
 
@@ -185,8 +186,11 @@ def case_subset(names):
 def sections(*names, curriculum=None):
     """The config subset a job depends on: its params, so a change reruns only its dependants.
 
-    `cases` holds only the study's cases (STUDY_CASES)."""
+    `cases` holds only the study's cases (STUDY_CASES); `learn` has no `data` (the data
+    policy: a learning job's own, `learn_section`)."""
     out = {n: config[n] for n in names}
+    if "learn" in out:
+        out["learn"] = {k: v for k, v in out["learn"].items() if k != "data"}
     if "body" in out and MODEL_DIGEST is not None:
         out["body_model"] = MODEL_DIGEST
     if "cases" in out:
@@ -229,6 +233,18 @@ def ann_section(configuration):
     if Configuration.parse(configuration).linear:
         ann.pop("nonlinear", None)
     return ann
+
+
+def learn_section(configuration):
+    """A learning job's `learn`: without `data` for a configuration of the paper's policy
+    (`keep_all`), with its own policy and that policy's one number otherwise, so a changed
+    window or half-life reruns exactly the runs of that policy."""
+    learn = {k: v for k, v in config["learn"].items() if k != "data"}
+    policy = Configuration.parse(configuration).data
+    if policy == "keep_all":
+        return learn
+    key = POLICY_PARAMETER[policy]
+    return {**learn, "data": {"policy": policy, key: config["learn"]["data"][key]}}
 
 
 def is_nonlinear(configuration):

@@ -44,6 +44,7 @@ for CHUNK, JOB in SEED_JOBS:
                     "learn",
                     curriculum=w.curriculum,
                 ),
+                "learn": learn_section(w.configuration),  # its place in the subset kept
                 "ann": ann_section(w.configuration),
                 **refinement_budget(w.curriculum),
                 **(

@@ -40,7 +40,7 @@ import numpy as np
 import polars as pl
 from scipy import stats as sps
 
-from g2p.analysis.stats import config_cols
+from g2p.analysis.stats import LABEL_DEFAULTS, config_cols
 from g2p.analysis.survival import kaplan_meier, km_median, median_interval
 from g2p.analysis.tables import labelled
 from g2p.config import Configuration
@@ -335,13 +335,15 @@ def healthy_body(stage_backward: pl.DataFrame, backward: pl.DataFrame,
 
 
 def _same_form(a: pl.DataFrame, b: pl.DataFrame) -> tuple[pl.DataFrame, pl.DataFrame]:
-    """Two tables to be joined on their runs, both with ``activation`` when one has it (the
-    other's rows are then linear maps', as ``stats.stack_runs`` fills them)."""
-    if ("activation" in a.columns) == ("activation" in b.columns):
-        return a, b
-    lin = pl.lit("linear", pl.String())
-    return (a if "activation" in a.columns else a.with_columns(activation=lin),
-            b if "activation" in b.columns else b.with_columns(activation=lin))
+    """Two tables to be joined on their runs, both with ``activation`` (``data``) when one
+    has it (the other's rows are then linear maps' (``keep_all``'s), as
+    ``stats.stack_runs`` fills them)."""
+    for col, default in LABEL_DEFAULTS.items():
+        if (col in a.columns) != (col in b.columns):
+            fill = {col: pl.lit(default, pl.String())}
+            a = a if col in a.columns else a.with_columns(**fill)
+            b = b if col in b.columns else b.with_columns(**fill)
+    return a, b
 
 
 # --- the written verdicts -------------------------------------------------------------------------
@@ -351,7 +353,8 @@ def _config_name(row: Mapping[str, object]) -> str:
     activation (``fb1-tac1-multi-tanh``), a linear one's is the paper's."""
     return Configuration(feedback=bool(row["feedback"]), tactile=bool(row["tactile"]),
                          ann=str(row["ann"]),
-                         activation=str(row.get("activation") or "linear")).name
+                         activation=str(row.get("activation") or "linear"),
+                         data=str(row.get("data") or "keep_all")).name
 
 
 def _f(x: float | None, digits: int = 2) -> str:

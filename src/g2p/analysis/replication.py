@@ -68,7 +68,8 @@ def replication_table(backward: pl.DataFrame, authors: Mapping[str, Mapping] | N
     for key, grp in deg.group_by(cells, maintain_order=True):
         cell = dict(zip(cells, key, strict=True))
         conf = Configuration(bool(cell["feedback"]), bool(cell["tactile"]), str(cell["ann"]),
-                             str(cell.get("activation", "linear")))
+                             str(cell.get("activation", "linear")),
+                             str(cell.get("data", "keep_all")))
         x = grp.sort("seed")["deg"].to_numpy()
         gen = rng(seed, "bootstrap", cell["curriculum"], cell["task"], conf.name, cell["case"])
         med, lo, hi = bootstrap_median(x, resamples, gen)

@@ -20,27 +20,48 @@ from g2p.config import Configuration
 CONFIG_COLS: tuple[str, ...] = ("curriculum", "task", "feedback", "tactile", "ann")
 
 
+#: Label columns a run's rows carry only off the paper's levels, each with the value a row
+#: without it has: the map's form and the data policy (``Configuration.as_dict``).
+LABEL_DEFAULTS: dict[str, str] = {"activation": "linear", "data": "keep_all"}
+
+
 def config_cols(df: pl.DataFrame, cols: Sequence[str]) -> list[str]:
-    """``cols`` (columns that name a configuration), with ``activation`` after ``ann`` when the
-    table has the map's form as a column."""
-    if "activation" not in df.columns:
-        return list(cols)
+    """``cols`` (columns that name a configuration), with ``activation`` and ``data`` after
+    ``ann`` when the table has the map's form or the data policy as a column."""
+    extras = [c for c in LABEL_DEFAULTS if c in df.columns]
     out = []
     for c in cols:
         out.append(c)
         if c == "ann":
-            out.append("activation")
+            out += extras
+    return out
+
+
+def with_label_columns(columns: Sequence[str], extras: Sequence[str]) -> list[str]:
+    """``columns`` with each of ``extras`` (``LABEL_DEFAULTS``' keys) after ``ann``, in
+    ``LABEL_DEFAULTS``' order."""
+    extras = [c for c in LABEL_DEFAULTS if c in extras]
+    out = []
+    for c in columns:
+        if c in extras:
+            continue
+        out.append(c)
+        if c == "ann":
+            out += extras
     return out
 
 
 def stack_runs(frames: Sequence[pl.DataFrame]) -> pl.DataFrame:
-    """Per-run tables stacked into one; when some runs are of nonlinear maps, the linear ones
-    get ``activation`` = ``linear`` (the map's form is then a column of the study)."""
-    if not any("activation" in f.columns for f in frames):
+    """Per-run tables stacked into one; when some runs are of nonlinear maps (or of a data
+    policy other than ``keep_all``), the others get ``activation`` = ``linear`` (``data`` =
+    ``keep_all``): the map's form (the policy) is then a column of the study."""
+    extras = [c for c in LABEL_DEFAULTS if any(c in f.columns for f in frames)]
+    if not extras:
         return pl.concat(frames) if frames else pl.DataFrame()
-    cols = next(f.columns for f in frames if "activation" in f.columns)
-    return pl.concat([f if "activation" in f.columns else f.with_columns(
-        activation=pl.lit("linear", pl.String())).select(cols) for f in frames])
+    cols = with_label_columns(frames[0].columns, extras)
+    return pl.concat([f.with_columns(**{c: pl.lit(LABEL_DEFAULTS[c], pl.String())
+                                        for c in extras if c not in f.columns}).select(cols)
+                      for f in frames])
 
 
 #: Canonical easy-to-hard case order, used wherever no curriculum order applies (backward).

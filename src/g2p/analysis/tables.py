@@ -41,16 +41,18 @@ STAGE_BACKWARD_SCHEMA: dict[str, pl.DataType] = {
 
 
 def labelled(schema: dict[str, pl.DataType], labels: dict) -> dict[str, pl.DataType]:
-    """``schema`` with the map's form (``activation``) after ``ann`` when a run's ``labels``
-    carry one: a nonlinear map's run. A linear run's rows keep the paper's columns, so a study
-    of linear maps only has the tables it always had (``stats.stack_runs`` fills the column)."""
-    if "activation" not in labels:
+    """``schema`` with the map's form (``activation``) and the data policy (``data``) after
+    ``ann`` when a run's ``labels`` carry them: a nonlinear map's run, a run of a policy other
+    than ``keep_all``. A run of the paper's levels keeps the paper's columns, so such a study
+    has the tables it always had (``stats.stack_runs`` fills the columns)."""
+    extras = [c for c in ("activation", "data") if c in labels]
+    if not extras:
         return schema
     out: dict[str, pl.DataType] = {}
     for k, v in schema.items():
         out[k] = v
         if k == "ann":
-            out["activation"] = pl.String()
+            out.update({c: pl.String() for c in extras})
     return out
 
 
@@ -58,10 +60,13 @@ def configuration_name(df: pl.DataFrame) -> pl.Expr:
     """Each row's configuration name (``Configuration.name``) from its label columns."""
     name = pl.format("fb{}-tac{}-{}", pl.col("feedback").cast(pl.Int8),
                      pl.col("tactile").cast(pl.Int8), pl.col("ann"))
-    if "activation" not in df.columns:
-        return name
-    return (pl.when(pl.col("activation") == "linear").then(name)
-            .otherwise(pl.format("{}-{}", name, pl.col("activation"))))
+    if "activation" in df.columns:
+        name = (pl.when(pl.col("activation") == "linear").then(name)
+                .otherwise(pl.format("{}-{}", name, pl.col("activation"))))
+    if "data" in df.columns:
+        name = (pl.when(pl.col("data") == "keep_all").then(name)
+                .otherwise(pl.format("{}-{}", name, pl.col("data"))))
+    return name
 
 
 def forward_frame(attempts: Sequence[Attempt], labels: dict) -> pl.DataFrame:

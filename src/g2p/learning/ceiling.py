@@ -31,16 +31,18 @@ def ceiling_spec(spec: NetSpec, ceiling: Ceiling) -> NetSpec:
 
 
 def learnable_ceiling(rows: torch.Tensor, spec: NetSpec, scale: np.ndarray, ceiling: Ceiling,
-                      ann: Ann, seed: int, curriculum: str, task: str, conf: Configuration
-                      ) -> tuple[InverseMap, TrainResult]:
+                      ann: Ann, seed: int, curriculum: str, task: str, conf: Configuration,
+                      weights: np.ndarray | None = None) -> tuple[InverseMap, TrainResult]:
     """The ceiling net of one run, trained on ``rows`` (the run's final data, as
     ``sample_rows``) with the run's input ``scale``: fresh weights and its own split, both from
     the stream (seed, 'ceiling', curriculum, task, configuration); Adam at ``ann.lr``,
     ``ann.val_fraction``, early stopping after ``ann.patience`` epochs without a lower
-    validation loss, the best-validation weights kept."""
+    validation loss, the best-validation weights kept. ``weights``: the rows' weights of the
+    run's data policy (``Dataset.weights``; None: 1 each), as the run's own training had."""
     stream = rng(seed, "ceiling", curriculum, task, conf.name)
     init_seed, split_seed = (int(v) for v in stream.integers(2**31, size=2))
     model = InverseMap(ceiling_spec(spec, ceiling), scale, init_seed)
     params = TrainParams(lr=ann.lr, val_fraction=ann.val_fraction, patience=ann.patience,
                          batch_size=ceiling.batch_size)
-    return model, train_rows(model, rows, ceiling.max_epochs, params, split_seed)
+    return model, train_rows(model, rows, ceiling.max_epochs, params, split_seed,
+                             weights=weights)

@@ -35,7 +35,15 @@ from g2p.learning.perform import Attempt, Map, attempt, backward, score, task_tr
 from g2p.learning.reference import least_squares_from_moments, row_moments
 from g2p.learning.training import TrainParams, sample_rows, train_rows
 from g2p.names import Layout
-from g2p.settings import Ann, Settings, repeat_stream, repeats, stage_key, stage_refinements
+from g2p.settings import (
+    Ann,
+    DataPolicy,
+    Settings,
+    repeat_stream,
+    repeats,
+    stage_key,
+    stage_refinements,
+)
 
 
 @dataclass
@@ -52,25 +60,37 @@ class Timing:
 
 
 class Dataset:
-    """All samples gathered so far, as training rows (``training.sample_rows``).
+    """The samples gathered so far, as training rows (``training.sample_rows``), and which of
+    them a retraining reads (``policy``, ``learn.data``).
 
     Rows are appended in place into a buffer that doubles when full, so each retraining
-    reads a view of all data so far instead of re-concatenating it. Their second moments
-    (``reference.row_moments``) are kept up to date as rows arrive, so the least-squares
-    reference on all data so far costs nothing per sample.
+    reads a view of the data instead of re-concatenating it. With ``keep_all`` (the paper's)
+    ``rows`` is every row so far and their second moments (``reference.row_moments``) are kept
+    up to date as rows arrive, so the least-squares reference costs nothing per sample. With
+    ``window`` ``rows`` is the newest ``window_rows``; with ``decay`` every row, each with a
+    ``weights`` entry 0.5 ** (age / ``half_life_rows``) (the newest 1). Whatever reads the
+    rows (the training and its validation split, the least-squares reference's ``moments``,
+    the learnable ceiling) reads these rows and weights.
     """
 
-    def __init__(self, layout: Layout) -> None:
+    def __init__(self, layout: Layout, policy: DataPolicy | None = None) -> None:
         self.width = row_width(layout)
+        self.policy = DataPolicy() if policy is None else policy
         self._rows = torch.empty((0, self.width), dtype=torch.float32)
         self.n = 0
-        self.moments = np.zeros((self.width, self.width))
+        self._moments = np.zeros((self.width, self.width))
 
     def add(self, trial: Trial) -> None:
         X, Y = samples(trial)
         if not (np.all(np.isfinite(X)) and np.all(np.isfinite(Y))):
             raise ValueError("a trial's samples are not finite")
-        new = sample_rows(X, Y)
+        self.add_rows(sample_rows(X, Y))
+
+    def add_rows(self, new: torch.Tensor) -> None:
+        """Append rows given as ``sample_rows`` (float32, (N, ``width``))."""
+        if new.ndim != 2 or new.shape[1] != self.width or new.dtype != torch.float32:
+            raise ValueError(f"rows must be float32 of shape (N, {self.width}), got "
+                             f"{new.dtype} {tuple(new.shape)}")
         if self.n + len(new) > len(self._rows):
             grown = torch.empty((max(2 * len(self._rows), self.n + len(new)), self.width),
                                 dtype=torch.float32)
@@ -78,11 +98,30 @@ class Dataset:
             self._rows = grown
         self._rows[self.n : self.n + len(new)] = new
         self.n += len(new)
-        self.moments += row_moments(new)
+        if self.policy.policy == "keep_all":
+            self._moments += row_moments(new)
 
     @property
     def rows(self) -> torch.Tensor:
+        """The rows a retraining reads: every row so far, or the newest ``window_rows``."""
+        if self.policy.policy == "window":
+            return self._rows[max(0, self.n - int(self.policy.window_rows)) : self.n]
         return self._rows[: self.n]
+
+    @property
+    def weights(self) -> np.ndarray | None:
+        """Each of ``rows``' weight in the loss (None: 1 each), float64."""
+        if self.policy.policy != "decay":
+            return None
+        age = np.arange(self.n - 1, -1, -1, dtype=np.float64)
+        return 0.5 ** (age / float(self.policy.half_life_rows))
+
+    @property
+    def moments(self) -> np.ndarray:
+        """The (weighted) second moments of ``rows``, the least-squares reference's input."""
+        if self.policy.policy == "keep_all":
+            return self._moments
+        return row_moments(self.rows, self.weights)
 
 
 def samples(trial: Trial) -> tuple[np.ndarray, np.ndarray]:
@@ -169,7 +208,8 @@ def learn_case(settings: Settings, body: Body, model: InverseMap, data: Dataset,
     def train(epochs: int, tag: int) -> None:
         t0 = time.perf_counter()
         train_rows(model, data.rows, epochs, params,
-                   seed=int(rng(seed, "train", case, tag, *more).integers(2**31)))
+                   seed=int(rng(seed, "train", case, tag, *more).integers(2**31)),
+                   weights=data.weights)
         timing.train_s += time.perf_counter() - t0
 
     if stage > 0:
@@ -202,7 +242,8 @@ class CurriculumResult:
 
 
 def reference_map(model: InverseMap, data: Dataset) -> tuple[np.ndarray, np.ndarray]:
-    """Least-squares affine map with the model's inputs and leg structure on all data so far.
+    """Least-squares affine map with the model's inputs and leg structure on the rows (and
+    weights) the data policy keeps.
 
     At the end of a curriculum ``data`` holds exactly the rows of the final training.
     """
@@ -261,7 +302,7 @@ def run_curriculum(settings: Settings, curriculum: str, task: str, conf: Configu
     timing.sim_s += time.perf_counter() - t0
     layout = bodies[0].layout
     model = new_model(settings, conf, scale, seed, curriculum, task, layout)
-    data = Dataset(layout)
+    data = Dataset(layout, settings.learn.data.of(conf.data))
     forward: list[Attempt] = []
     ref = None  # the reference on the data so far, fitted once per stage when asked for
     for stage, (body, k, n_refine) in enumerate(zip(bodies, reps, budget, strict=True)):

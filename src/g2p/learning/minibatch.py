@@ -246,7 +246,8 @@ def _epoch_wide(rows, order, batch_size, cols, z, yy_cols, n_in, n_hidden, theta
         if not math.isfinite(sse):
             return total, step, False
         total += max(sse, 0.0)  # rounding can take an exact fit a hair below zero
-        scale = 2.0 / (S[0, n_in, n_in] * n_groups * n_out)  # batch size x all outputs
+        # batch rows x all outputs (as the narrow loop: with weighted rows, not their sum)
+        scale = 2.0 / (np.float64(stop - start) * n_groups * n_out)
         for g in range(n_groups):
             for h in range(n_hid):
                 for o in range(n_out):

@@ -142,7 +142,7 @@ class Params:
 
 
 def moment_sse_and_grads(p: Params, S: np.ndarray, yy: float, n_in: int,
-                          grad: Params | None = None) -> float:
+                          grad: Params | None = None, n_rows: float | None = None) -> float:
     """Sum of squared errors of a batch from its second moments; optionally the gradient of
     its MSE, written into ``grad``.
 
@@ -153,6 +153,10 @@ def moment_sse_and_grads(p: Params, S: np.ndarray, yy: float, n_in: int,
     C = Sxx A - Sxy: dA1 = C W2^T, dW2 = A1^T C, db2 = C's last row. This is the gradient
     autograd gives through the two layers, at a cost independent of the batch size: the
     batch itself is touched once, by the Gram product. S: (G, m, m) float64.
+
+    Rows scaled by sqrt(w) give the weighted moments sum w r r^T and so the weighted SSE;
+    the MSE's gradient then divides by ``n_rows``, the batch's rows (default: the constant's
+    moment, which is the row count of unweighted rows and the weights' sum of weighted ones).
     """
     a = n_in + 1
     A = p.a1 @ p.w2  # (G, a, n_out)
@@ -162,7 +166,8 @@ def moment_sse_and_grads(p: Params, S: np.ndarray, yy: float, n_in: int,
     C = SA - Sxy
     sse = float(np.vdot(A, C - Sxy)) + yy
     if grad is not None:
-        C *= 2.0 / (S[0, n_in, n_in] * A.shape[0] * A.shape[2])  # batch size x all outputs
+        n = S[0, n_in, n_in] if n_rows is None else n_rows
+        C *= 2.0 / (n * A.shape[0] * A.shape[2])  # batch size x all outputs
         np.matmul(C, p.w2.transpose(0, 2, 1), out=grad.a1)
         np.matmul(p.a1.transpose(0, 2, 1), C, out=grad.w2)
         grad.b2[...] = C[:, n_in]
@@ -172,7 +177,9 @@ def moment_sse_and_grads(p: Params, S: np.ndarray, yy: float, n_in: int,
 #: One epoch of Adam steps: takes the Adam step count, returns (the epoch's summed SSE, the
 #: new step count); the weights and Adam moments are updated in place.
 Epoch = Callable[[int], tuple[float, int]]
-Batches = Callable[[], Iterator[tuple[np.ndarray, float]]]
+#: Each epoch's minibatches as (moments, targets' sum of squares[, rows]): the rows, where
+#: given, set the MSE's denominator (``moment_sse_and_grads``' ``n_rows``).
+Batches = Callable[[], Iterator[tuple]]
 
 
 def numpy_epochs(batches: Batches, lr: float, mom: Moments, model: InverseMap, p: Params,
@@ -184,8 +191,8 @@ def numpy_epochs(batches: Batches, lr: float, mom: Moments, model: InverseMap, p
 
     def epoch(step: int) -> tuple[float, int]:
         total = 0.0
-        for S, yy in batches():
-            sse = moment_sse_and_grads(p, S, yy, mom.n_in, grad)
+        for S, yy, *n in batches():
+            sse = moment_sse_and_grads(p, S, yy, mom.n_in, grad, n[0] if n else None)
             if not math.isfinite(sse):
                 raise ValueError("training samples are not finite")
             total += sse
@@ -301,8 +308,9 @@ def block_batches(rows: torch.Tensor, train_idx: torch.Tensor, params: TrainPara
         for b in range(n_batches):
             pick = order[b * per_batch : (b + 1) * per_batch]
             S, yy = moments[pick].sum(axis=0), float(sq[pick].sum())
+            n = len(pick) * blk
             if b == n_batches - 1 and rest:
-                S, yy = S + tail_moments[0], yy + float(tail_sq[0])
-            yield mom.scaled(S), yy
+                S, yy, n = S + tail_moments[0], yy + float(tail_sq[0]), n + rest
+            yield mom.scaled(S), yy, float(n)
 
     return epoch

@@ -13,17 +13,24 @@ from g2p.learning.moments import row_width
 from g2p.learning.net import NetSpec, group_indices
 
 
-def row_moments(rows: torch.Tensor) -> np.ndarray:
+def row_moments(rows: torch.Tensor, weights: np.ndarray | None = None) -> np.ndarray:
     """Second moments sum r r^T (R, R), float64, of samples given as ``sample_rows``.
 
     The constant column makes them hold the row count and the column sums too, so they are
     all ``least_squares_from_moments`` needs; the moments of two sets add up to their union's,
-    so a growing dataset keeps them up to date at the cost of its new rows only.
+    so a growing dataset keeps them up to date at the cost of its new rows only. ``weights``
+    (one per row, a data policy's): the weighted moments sum w r r^T, whose fit is the
+    weighted least squares (the constant's entry is then the weights' sum).
     """
     if rows.ndim != 2:
         raise ValueError(f"rows must be 2-D (see sample_rows), got shape {tuple(rows.shape)}")
     r = torch.as_tensor(rows).double()
-    return (r.T @ r).numpy()
+    if weights is None:
+        return (r.T @ r).numpy()
+    w = torch.as_tensor(np.asarray(weights, dtype=np.float64))
+    if w.shape != (r.shape[0],):
+        raise ValueError(f"{tuple(w.shape)} weights for {r.shape[0]} rows")
+    return ((r * w[:, None]).T @ r).numpy()
 
 
 def least_squares_affine(rows: torch.Tensor, spec: NetSpec) -> tuple[np.ndarray, np.ndarray]:

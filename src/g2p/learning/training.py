@@ -120,6 +120,7 @@ def train_rows(
     epochs: int,
     params: TrainParams,
     seed: int,
+    weights: np.ndarray | None = None,
 ) -> TrainResult:
     """Fit ``model`` in place to samples given as ``sample_rows``, continuing from its state.
 
@@ -142,6 +143,13 @@ def train_rows(
     over the data.
     Weights and Adam moments are float32 (as checkpointed); the update arithmetic is float64.
     A nonlinear net takes ordinary minibatch gradients instead (``_train_gradient``).
+
+    ``weights`` (one per row, a data policy's ``Dataset.weights``; None: 1 each) make every
+    loss a weighted one. They are scaled to mean 1 over ``rows``, so a minibatch's loss
+    sum w e^2 / (its rows x muscles) is an unbiased estimate of the weighted MSE of all rows;
+    the validation (and each epoch's training) loss is the weighted mean sum w e^2 /
+    (sum w x muscles) over its split. The linear net reads them as a weighted Gram matrix:
+    each row scaled by sqrt(w) (in float64, then rounded to the rows' float32).
     """
     if isinstance(epochs, bool) or not isinstance(epochs, int) or epochs < 0:
         raise ValueError(f"epochs must be a non-negative int, got {epochs!r}")
@@ -149,10 +157,14 @@ def train_rows(
     if rows.ndim != 2 or rows.shape[1] != n_row or rows.dtype != torch.float32:
         raise ValueError(f"rows must be float32 of shape (N, {n_row}) (see sample_rows), got "
                          f"{rows.dtype} {tuple(rows.shape)}")
+    w = None if weights is None else _mean_one(weights, rows.shape[0])
     gen, val_idx, train_idx = _split(rows.shape[0], params, seed)
     if not model.spec.linear:
-        return _train_gradient(model, rows, epochs, params, gen, val_idx, train_idx)
+        return _train_gradient(model, rows, epochs, params, gen, val_idx, train_idx, w)
     n_val, n_train = len(val_idx), len(train_idx)
+    if w is not None:  # the weighted Gram: sum w r r^T = (sqrt(w) r)^T (sqrt(w) r)
+        rows = (rows.double() * torch.from_numpy(np.sqrt(w))[:, None]).float()
+        n_val, n_train = float(w[val_idx.numpy()].sum()), float(w[train_idx.numpy()].sum())
     mom = Moments.of(model)
     val = rows.index_select(0, val_idx).double()
     S_val, yy_val = mom.blocks((val.T @ val).numpy().ravel())
@@ -185,9 +197,20 @@ def train_rows(
                            n_train * model.layout.n_muscles)
 
 
+def _mean_one(weights: np.ndarray, n: int) -> np.ndarray:
+    """``weights`` of ``n`` rows as float64 scaled to mean 1 (``train_rows``); each must be
+    finite and non-negative, some positive."""
+    w = np.asarray(weights, dtype=np.float64)
+    if w.shape != (n,):
+        raise ValueError(f"{w.shape} weights for {n} rows")
+    if not (np.all(np.isfinite(w)) and np.all(w >= 0) and w.sum() > 0):
+        raise ValueError("row weights must be finite and non-negative, and not all 0")
+    return w / w.mean()
+
+
 def _early_stopping(model: InverseMap, epochs: int, params: TrainParams, step: int,
                     run_epoch: Epoch, val_loss: Callable[[], float],
-                    keep: Callable[[int], tuple], n_values: int) -> TrainResult:
+                    keep: Callable[[int], tuple], n_values: float) -> TrainResult:
     """The epochs of a training call, linear or nonlinear: ``run_epoch(step)`` trains one
     epoch and returns (its summed squared error, Adam's step count); after each, the
     validation loss; stop after ``patience`` epochs without a strictly lower one; then restore
@@ -222,8 +245,8 @@ def _early_stopping(model: InverseMap, epochs: int, params: TrainParams, step: i
 
 
 def _train_gradient(model: InverseMap, rows: torch.Tensor, epochs: int, params: TrainParams,
-                    gen: torch.Generator, val_idx: torch.Tensor, train_idx: torch.Tensor
-                    ) -> TrainResult:
+                    gen: torch.Generator, val_idx: torch.Tensor, train_idx: torch.Tensor,
+                    weights: np.ndarray | None = None) -> TrainResult:
     """``train_rows`` for a nonlinear net: ordinary minibatch gradients, from torch autograd.
 
     A nonlinear net's loss is no function of a batch's moments, so the moment form and its
@@ -234,7 +257,8 @@ def _train_gradient(model: InverseMap, rows: torch.Tensor, epochs: int, params: 
     scaled as ``net.predict64``). Everything else is the linear path's: the split, Adam
     (``adam_step``), early stopping on the validation loss of the float32 weights, the kept
     best-validation weights and Adam state (``keep_start``, ``reset_optimizer``). The weights
-    are float64 within the call and float32 at its end, as checkpointed.
+    are float64 within the call and float32 at its end, as checkpointed. ``weights`` (mean 1,
+    ``train_rows``): each row's squared errors weighted by its entry.
     """
     lay = model.layout
     cols, outs = model.in_idx.reshape(-1), model.out_idx.reshape(-1)
@@ -253,14 +277,23 @@ def _train_gradient(model: InverseMap, rows: torch.Tensor, epochs: int, params: 
     x_val, y_val = grouped(val_idx)
     x_train, y_train = grouped(train_idx)
     n_val, n_train = len(val_idx), len(train_idx)
+    w_val = w_train = None
+    val_rows, train_rows_sum = n_val, n_train  # the losses' denominators: rows, or weights
+    if weights is not None:
+        w_all = torch.from_numpy(weights)
+        w_val, w_train = w_all.index_select(0, val_idx), w_all.index_select(0, train_idx)
+        val_rows, train_rows_sum = float(w_val.sum()), float(w_train.sum())
     shapes = [model.w1.shape, model.b1.shape, model.w2.shape, model.b2.shape]
     bounds = np.cumsum([0] + [math.prod(sh) for sh in shapes])
 
-    def sse(theta: torch.Tensor, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    def sse(theta: torch.Tensor, x: torch.Tensor, y: torch.Tensor,
+            w_rows: torch.Tensor | None = None) -> torch.Tensor:
         w = [theta[a:b].view(sh) for a, b, sh in zip(bounds[:-1], bounds[1:], shapes,
                                                       strict=True)]
         d = grouped_forward(model.group_view(x), *w, model.spec.activation) - model.group_view(y)
-        return (d * d).sum()
+        if w_rows is None:
+            return (d * d).sum()
+        return (d * d * w_rows[None, :, None]).sum()  # d: (G, N, n_out)
 
     if model.adam is None or params.reset_optimizer:
         model.adam = AdamState.zeros(model.flat.numel())
@@ -275,7 +308,7 @@ def _train_gradient(model: InverseMap, rows: torch.Tensor, epochs: int, params: 
         """On the float32 weights that would be kept, so every reported loss is reproducible."""
         with torch.no_grad():
             rounded = torch.from_numpy(theta.astype(np.float32).astype(np.float64))
-            return float(sse(rounded, x_val, y_val)) / (n_val * n_muscles)
+            return float(sse(rounded, x_val, y_val, w_val)) / (val_rows * n_muscles)
 
     def keep(step: int) -> tuple:
         return (theta.astype(np.float32), m.astype(np.float32), v.astype(np.float32), step)
@@ -287,7 +320,8 @@ def _train_gradient(model: InverseMap, rows: torch.Tensor, epochs: int, params: 
         total = 0.0
         for s in range(0, n_train, bs):
             pick = order[s : s + bs]
-            batch = sse(leaf, x_train.index_select(0, pick), y_train.index_select(0, pick))
+            batch = sse(leaf, x_train.index_select(0, pick), y_train.index_select(0, pick),
+                        None if w_train is None else w_train.index_select(0, pick))
             (batch / (len(pick) * n_muscles)).backward()
             total += float(batch.detach())
             if not math.isfinite(total):
@@ -298,7 +332,7 @@ def _train_gradient(model: InverseMap, rows: torch.Tensor, epochs: int, params: 
         return total, step
 
     return _early_stopping(model, epochs, params, step, run_epoch, val_loss, keep,
-                           n_train * n_muscles)
+                           train_rows_sum * n_muscles)
 
 
 def _split(n: int, params: TrainParams, seed: int

@@ -240,7 +240,8 @@ def learn_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed
 
         t0 = time.perf_counter()
         net, fit = learnable_ceiling(r.data.rows, r.model.spec, r.model.scale, s.ceiling,
-                                     s.ann, seed, curriculum, task, conf)
+                                     s.ann, seed, curriculum, task, conf,
+                                     weights=r.data.weights)
         save_checkpoint(net, out_ceiling, {**labels, "reference": "ceiling",
                                            "epochs": fit.epochs_run})
         log.info("learnable ceiling: %d epochs (best %d, validation loss %.4g) in %.2f s",

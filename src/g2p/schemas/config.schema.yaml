@@ -406,6 +406,20 @@ properties:
         description: keep every attempt's per-step record (default only each case's first
           attempt after babbling and its last; the errors of every attempt stay in the tables)
         type: boolean
+      data:
+        description: the data policy, which of the rows gathered so far each retraining
+          reads (docs/methods.md, Data policies); policy is that of a configuration naming
+          none (absent, keep_all), the numbers those of every configuration using the policy
+        type: object
+        additionalProperties: false
+        required: [policy]
+        properties:
+          policy:
+            description: every row (the paper's), the newest window_rows, or every row
+              weighted by 0.5 ** (age in rows / half_life_rows)
+            enum: [keep_all, window, decay]
+          window_rows: {type: integer, minimum: 1}
+          half_life_rows: {type: number, exclusiveMinimum: 0}
   seeds:
     type: array
     minItems: 1
@@ -450,6 +464,9 @@ properties:
             activation:
               description: the map's form (absent, ann.activation's)
               enum: [linear, tanh, logistic]
+            data:
+              description: the data policy (absent, learn.data.policy's)
+              enum: [keep_all, window, decay]
   ceiling:
     description: the learnable-ceiling reference (docs/methods.md) of the runs of these seeds
     type: object

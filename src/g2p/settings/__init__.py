@@ -53,6 +53,7 @@ from g2p.settings.study import (
     Babble,
     Ceiling,
     Cyclical,
+    DataPolicy,
     Feedback,
     InjuryPlan,
     InjuryStudy,
@@ -78,6 +79,7 @@ __all__ = [
     "Ceiling",
     "Contact",
     "Cyclical",
+    "DataPolicy",
     "Feedback",
     "Floor",
     "Hip",
@@ -274,7 +276,8 @@ def _section(name: str, cfg: Mapping[str, Any]) -> Any:
     if name == "study":
         return Study(curricula=tuple(value["curricula"]), tasks=tuple(value["tasks"]),
                      configurations=tuple(
-                         configuration(c, cfg["ann"]["activation"] if "ann" in cfg else "linear")
+                         configuration(c, cfg["ann"]["activation"] if "ann" in cfg else "linear",
+                                       config.default_data(cfg))
                          for c in value["configurations"]))
     hints = get_type_hints(Settings)
     return _build(hints[name], value, name)

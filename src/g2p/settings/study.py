@@ -7,7 +7,7 @@ import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 
-from g2p.config import ConfigError, Configuration, check_activation
+from g2p.config import ConfigError, Configuration, check_activation, check_data_policy
 from g2p.settings.body import Case
 
 
@@ -139,6 +139,26 @@ class Feedback:
 
 
 @dataclass(frozen=True)
+class DataPolicy:
+    """Which of the rows gathered so far a retraining reads (``learn.data``; a configuration's
+    ``data`` picks the policy, these its numbers): ``keep_all`` every row (the paper's),
+    ``window`` the newest ``window_rows`` only, ``decay`` every row weighted by
+    0.5 ** (age / ``half_life_rows``), the age in rows counted back from the newest. The
+    policy of a configuration that names none is ``policy``."""
+
+    policy: str = "keep_all"
+    window_rows: int | None = None
+    half_life_rows: float | None = None
+
+    def __post_init__(self) -> None:
+        check_data_policy(self.policy, self.window_rows, self.half_life_rows)
+
+    def of(self, policy: str) -> DataPolicy:
+        """The policy ``policy`` with these numbers (a configuration's own ``data``)."""
+        return replace(self, policy=policy)
+
+
+@dataclass(frozen=True)
 class Learn:
     refinements: int
     scaling_case: str
@@ -148,6 +168,7 @@ class Learn:
     scaling_seed: int = 0
     touch_scale: str = "per_sensor"  # or "mean": the four touch inputs by one spread
     targets: str = "applied"  # or "raw": attempts train on the net's unclipped outputs
+    data: DataPolicy = DataPolicy()  # the rows a retraining reads (default: every row)
 
 
 @dataclass(frozen=True)
