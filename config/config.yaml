@@ -159,6 +159,12 @@ learn:
   keep_every_attempt: false         # per-step records: false keeps each case's first attempt
                                     # after babbling and its last (every attempt's errors stay
                                     # in the tables); true keeps every attempt's (docs/performance.md: disk)
+  # data:                            # the data policy (docs/methods.md, Data policies):
+  #   policy: keep_all                # of a configuration naming none; keep_all (absent, the
+  #                                   # paper's): every row so far; window: the newest rows;
+  #                                   # decay: every row, weighted by its age
+  #   window_rows: 20000              # window: the rows each retraining reads
+  #   half_life_rows: 20000.0         # decay: rows after which a row's weight is halved
 
 # Seeds of the derived random streams (babbling per case, scaling babbling, nets, p2p targets)
 seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13]
@@ -175,7 +181,8 @@ curricula:
   E2H: [air, floor, light, heavy]
   H2E: [heavy, light, floor, air]
 
-# What the study runs: every curriculum x task x configuration x seed
+# What the study runs: every curriculum x task x configuration x seed (an entry's optional
+# `activation` and `data` pick its map's form and data policy: ann.activation, learn.data)
 study:
   curricula: [E2H, H2E]
   tasks: [cyclical, p2p]

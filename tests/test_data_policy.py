@@ -323,3 +323,18 @@ def test_configuration_policy_errors_name_the_key(cfg):
 
 def test_row_width_of_the_examples():
     assert random_rows(3, 0).shape == (3, row_width(QUADRUPED))
+
+
+def test_comparisons_run_within_each_policy():
+    from g2p.analysis.stats import COMPARISONS, policy_comparisons
+
+    assert policy_comparisons(COMPARISONS, ["keep_all"]) == COMPARISONS
+    comps = policy_comparisons(COMPARISONS, ["keep_all", "window"])
+    by_name = {c.name: c for c in comps}
+    assert by_name["feedback"].level_a.filters["data"] == "keep_all"
+    assert by_name["feedback_window"].level_b.filters == {
+        "feedback": False, "tactile": False, "ann": "multi", "data": "window"}
+    versus = by_name["data_window_fb1-tac0-multi"]
+    assert versus.level_a.filters["data"] == "window"
+    assert versus.level_b.filters["data"] == "keep_all"
+    assert all(c.level_a.filters.get("data") and c.level_b.filters.get("data") for c in comps)

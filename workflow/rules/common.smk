@@ -71,11 +71,16 @@ CONFIGURATIONS = [c.name for c in _SETTINGS.study.configurations]
 # map has no affine export, so its backward test runs the net of its checkpoint, model.pt).
 MAP_FORMS = list(dict.fromkeys(c.activation for c in _SETTINGS.study.configurations))
 _LAYOUT = g2p_body.body_layout(_SETTINGS.body)
-# With more than one map form, the statistics compare the forms too (g2p.analysis.stats.map_comparisons).
+# The data policies of the study's configurations (keep_all: the paper's, every row).
+POLICIES = list(dict.fromkeys(c.data for c in _SETTINGS.study.configurations))
+# With more than one map form, the statistics compare the forms too (g2p.analysis.stats.map_comparisons);
+# with more than one data policy, each comparison runs within each policy and the policies are
+# compared (g2p.analysis.stats.policy_comparisons).
 BODY_FACTS = {
     "limbs": _LAYOUT.n_limbs,
     "touch": _LAYOUT.has_touch,
     **({"maps": MAP_FORMS} if len(MAP_FORMS) > 1 else {}),
+    **({"policies": POLICIES} if len(POLICIES) > 1 else {}),
 }
 # The best configuration (the paper's comparison d) in each map form of the study: the
 # configurations the limits page reports first.

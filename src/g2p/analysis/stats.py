@@ -250,6 +250,39 @@ def map_comparisons(comparisons: tuple[Comparison, ...], forms: Sequence[str]
     return tuple(out)
 
 
+def policy_comparisons(comparisons: tuple[Comparison, ...], policies: Sequence[str]
+                       ) -> tuple[Comparison, ...]:
+    """The comparisons of a study whose configurations come with more than one data policy
+    (``policies``: ``keep_all`` and others): each comparison within each policy (another
+    policy's named ``<name>_<policy>``, ``keep_all``'s keep their names), so no comparison
+    pools the policies; then each other policy against ``keep_all`` in every configuration
+    the comparisons draw on (``data_<policy>_<configuration>``). One policy: as given."""
+    policies = list(dict.fromkeys(policies))
+    if len(policies) < 2:
+        return comparisons
+    out: list[Comparison] = []
+    for policy in policies:
+        for comp in comparisons:
+            name = comp.name if policy == "keep_all" else f"{comp.name}_{policy}"
+            desc = comp.description + ("" if policy == "keep_all" else f"; {policy} data")
+            out.append(Comparison(
+                name, Level(comp.level_a.label, {**comp.level_a.filters, "data": policy}),
+                Level(comp.level_b.label, {**comp.level_b.filters, "data": policy}), desc))
+    confs = list(dict.fromkeys(
+        tuple(sorted(level.filters.items())) for comp in comparisons
+        for level in (comp.level_a, comp.level_b)))
+    for policy in (p for p in policies if p != "keep_all"):
+        for conf in confs:
+            f = dict(conf)
+            label = Configuration(f["feedback"], f["tactile"], f["ann"],
+                                  f.get("activation", "linear")).name
+            out.append(Comparison(
+                f"data_{policy}_{label}", Level(f"{policy} data", {**f, "data": policy}),
+                Level("keep_all data", {**f, "data": "keep_all"}),
+                f"(data) {policy} vs keep_all; {configuration_words(Level('', f))}"))
+    return tuple(out)
+
+
 def comparison_by_name(name: str, comparisons: tuple[Comparison, ...] = COMPARISONS
                        ) -> Comparison:
     """Look a comparison up by name so callers can pass either the name or the object."""

@@ -26,14 +26,21 @@ def concat_job(inputs: list[str | Path], out: str | Path, code: str | None = Non
 def _comparisons(body: Mapping | None) -> tuple:
     """(comparisons, untested) of a study given as ``{"limbs": n, "touch": bool}`` (the
     rule's ``body`` param: ``stats.body_comparisons``), and with ``"maps"`` the map forms of
-    its configurations when they are more than the linear one (``stats.map_comparisons``);
+    its configurations when they are more than the linear one (``stats.map_comparisons``),
+    with ``"policies"`` their data policies when more than one (``stats.policy_comparisons``);
     None: the quadruped's."""
-    from g2p.analysis.stats import COMPARISONS, body_comparisons, map_comparisons
+    from g2p.analysis.stats import (
+        COMPARISONS,
+        body_comparisons,
+        map_comparisons,
+        policy_comparisons,
+    )
 
     if body is None:
         return COMPARISONS, {}
     comparisons, untested = body_comparisons(body["limbs"], body["touch"])
-    return map_comparisons(comparisons, body.get("maps", ["linear"])), untested
+    comparisons = map_comparisons(comparisons, body.get("maps", ["linear"]))
+    return policy_comparisons(comparisons, body.get("policies", ["keep_all"])), untested
 
 
 def anova_job(forward: str | Path, backward: str | Path, out: str | Path,
