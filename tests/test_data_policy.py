@@ -338,3 +338,32 @@ def test_comparisons_run_within_each_policy():
     assert versus.level_a.filters["data"] == "window"
     assert versus.level_b.filters["data"] == "keep_all"
     assert all(c.level_a.filters.get("data") and c.level_b.filters.get("data") for c in comps)
+
+
+def test_survival_of_a_policy_is_its_own_curve(tmp_path):
+    """The injury study's recovery curves: a window policy's runs are their own group, named
+    in full, in the colour of the paper's policy and their own line style."""
+    from g2p.analysis import injury
+    from g2p.analysis.figures import injury_survival_figure
+    from g2p.analysis.stats import stack_runs
+
+    def recovery(refinements: list[int | None]) -> pl.DataFrame:
+        return pl.DataFrame([{"curriculum": "injury", "task": "cyclical", "feedback": True,
+                              "tactile": False, "ann": "multi", "seed": s, "stage": 2,
+                              "case": "weak", "baseline_rmse_rad": 0.1, "threshold_rad": 0.11,
+                              "recovered": r is not None, "refinements": r, "censored_at": 4}
+                             for s, r in enumerate(refinements)], schema=injury.RECOVERY_SCHEMA)
+
+    paper = recovery([0, 2, None])
+    cols = paper.columns
+    window = recovery([1, 1, 1]).with_columns(data=pl.lit("window")).select(
+        *cols[:5], "data", *cols[5:])
+    surv = injury.survival(stack_runs([paper, window]))
+    med = {r["data"]: r["median"] for r in injury.survival_medians(surv).iter_rows(named=True)}
+    assert med == {"keep_all": 2.0, "window": 1.0}
+    fig = injury_survival_figure(surv, "cyclical", tmp_path / "survival_cyclical")
+    lines = {ln.get_label(): ln for ln in fig.axes[0].get_lines()
+             if not ln.get_label().startswith("_")}
+    assert sorted(lines) == ["fb1-tac0-multi", "fb1-tac0-multi-window"]
+    assert lines["fb1-tac0-multi-window"].get_linestyle() == "-."
+    assert lines["fb1-tac0-multi-window"].get_color() == lines["fb1-tac0-multi"].get_color()

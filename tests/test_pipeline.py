@@ -940,3 +940,38 @@ def test_nonlinear_twins_beside_a_finished_study_run_only_their_own_jobs(tiny_re
     assert run_jobs == {(r, c) for r in ("learn", "backward")
                         for c in ("fb0-tac0-multi-tanh", "fb1-tac0-multi-tanh")}, run_jobs
     assert {"forward_table", "backward_table", "anova"} <= {rule for rule, _ in jobs}
+
+
+# --- the data policy as a factor: window and decay twins beside keep_all runs --------------------
+
+def test_policy_twins_run_only_their_own_jobs_and_their_numbers_rerun_only_them(tiny_ref,
+                                                                                 tmp_path):
+    """The tiny study's feedback configuration with a window and a decay twin: the dry run
+    schedules only the twins' learning and backward jobs (the keep_all runs' params are as
+    they were); once made, a changed window reruns the window twin's learning alone, not
+    the decay twin's nor a keep_all run's."""
+    work = copy_run(tiny_ref, tmp_path / "policies")
+    study = yaml.safe_load((work / "config" / "tiny.yaml").read_text())["study"]
+    fb1 = {"feedback": True, "tactile": False, "ann": "multi"}
+    study["configurations"] += [{**fb1, "data": "window"}, {**fb1, "data": "decay"}]
+
+    def overlay(name: str, window_rows: int) -> str:
+        (work / "config" / name).write_text(yaml.safe_dump({
+            "study": study,
+            "learn": {"data": {"policy": "keep_all", "window_rows": window_rows,
+                               "half_life_rows": 800.0}}}))
+        return f"config/{name}"
+
+    def run_jobs(proc: subprocess.CompletedProcess) -> set:
+        return {(rule, w.get("configuration")) for rule, w in dry_run_jobs(proc.stdout)
+                if rule in ("learn", "backward", "babble", "scaling_babble")}
+
+    twins = overlay("policies.yaml", 1500)
+    assert run_jobs(smk(work, "-n", *TINY, twins)) == {
+        (r, c) for r in ("learn", "backward")
+        for c in ("fb1-tac0-multi-window", "fb1-tac0-multi-decay")}
+    smk(work, *CORES, *TINY, twins, timeout=TINY_TIMEOUT)
+    backward = pl.read_parquet(work / TINY_ROOT / "tables" / "backward.parquet")
+    assert set(backward["data"]) == {"keep_all", "window", "decay"}
+    assert run_jobs(smk(work, "-n", *TINY, overlay("window.yaml", 1400))) == {
+        ("learn", "fb1-tac0-multi-window"), ("backward", "fb1-tac0-multi-window")}

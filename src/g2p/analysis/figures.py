@@ -357,12 +357,17 @@ def injury_forward_figure(forward: pl.DataFrame, task: str, curricula: tuple[str
     return fig
 
 
+#: The line style of a data policy other than ``keep_all`` in the survival figure.
+POLICY_STYLES: dict[str, str] = {"window": "-.", "decay": ":"}
+
+
 def injury_survival_figure(survival: pl.DataFrame, task: str, path_stem: str | Path) -> Figure:
     """Attempts to recover from injury (``g2p.analysis.injury.survival``): per curriculum (rows) and
     post-onset stage (columns), the Kaplan-Meier fraction of seeds not yet back within the
     tolerance against the refinement, one step curve per configuration, censored seeds as
     ticks, the half marked. A nonlinear map's configuration (``fb1-tac1-multi-tanh``) is
-    dashed, in the colour of the same configuration with the linear map.
+    dashed, in the colour of the same configuration with the linear map; a data policy's
+    (``fb1-tac1-multi-window``) in its own line style (``POLICY_STYLES``), that colour too.
     """
     df = survival.filter(pl.col("task") == task)
     if df.is_empty():
@@ -378,7 +383,7 @@ def injury_survival_figure(survival: pl.DataFrame, task: str, path_stem: str | P
         "tab10" if len(bases) <= 10 else "husl", len(bases)), strict=True))
     colours = {c: palette[Configuration(f.feedback, f.tactile, f.ann).name]
                for c, f in forms.items()}
-    styles = {c: "-" if f.linear else "--" for c, f in forms.items()}
+    styles = {c: POLICY_STYLES.get(f.data, "-" if f.linear else "--") for c, f in forms.items()}
     fig = _new_figure(3.6 * len(panels) + 1.8, 2.8 * len(curricula) + 0.6)
     axes = fig.subplots(len(curricula), len(panels), sharex=True, sharey=True, squeeze=False)
     for i, cur in enumerate(curricula):

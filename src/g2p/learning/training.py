@@ -149,7 +149,7 @@ def train_rows(
     sum w e^2 / (its rows x muscles) is an unbiased estimate of the weighted MSE of all rows;
     the validation (and each epoch's training) loss is the weighted mean sum w e^2 /
     (sum w x muscles) over its split. The linear net reads them as a weighted Gram matrix:
-    each row scaled by sqrt(w) (in float64, then rounded to the rows' float32).
+    each row scaled by sqrt(w) (in float32, as the rows: a copy of them for the call).
     """
     if isinstance(epochs, bool) or not isinstance(epochs, int) or epochs < 0:
         raise ValueError(f"epochs must be a non-negative int, got {epochs!r}")
@@ -161,10 +161,11 @@ def train_rows(
     gen, val_idx, train_idx = _split(rows.shape[0], params, seed)
     if not model.spec.linear:
         return _train_gradient(model, rows, epochs, params, gen, val_idx, train_idx, w)
-    n_val, n_train = len(val_idx), len(train_idx)
+    n_val, n_train = len(val_idx), len(train_idx)  # the losses' denominators: rows ...
     if w is not None:  # the weighted Gram: sum w r r^T = (sqrt(w) r)^T (sqrt(w) r)
-        rows = (rows.double() * torch.from_numpy(np.sqrt(w))[:, None]).float()
+        rows = rows * torch.from_numpy(np.sqrt(w).astype(np.float32))[:, None]  # one copy
         n_val, n_train = float(w[val_idx.numpy()].sum()), float(w[train_idx.numpy()].sum())
+        # ... or, weighted, the weights' sums
     mom = Moments.of(model)
     val = rows.index_select(0, val_idx).double()
     S_val, yy_val = mom.blocks((val.T @ val).numpy().ravel())
