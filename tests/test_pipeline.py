@@ -626,7 +626,10 @@ def test_corrupted_babbling_fails_learn_naming_file(tiny_ref, tmp_path):
     ("babble:\n  duraton_s: 5\n", None, "duraton_s"),
     ("study:\n  curricula: [E2H, nope]\n", None, "study.curricula"),
     (None, 'babble={"duration_s": -1}', "duration_s"),
-], ids=["negative-value", "unknown-key", "unknown-curriculum", "command-line"])
+    ("learn:\n  data: {policy: forget}\n", None, "learn.data.policy"),
+    ("learn:\n  data: {policy: window}\n", None, "learn.data.window_rows"),
+], ids=["negative-value", "unknown-key", "unknown-curriculum", "command-line",
+        "unknown-data-policy", "window-without-its-size"])
 def test_bad_config_fails_fast_naming_key(tmp_path, extra, cli, key):
     work = copy_workflow(tmp_path / "w")
     args = ["-n", *QUICK]
