@@ -15,7 +15,7 @@ import g2p.analysis.stats as g2p_stats
 from g2p.pipeline import reporting, runlock, scheduling
 from g2p.pipeline.codehash import script_hash
 from g2p.pipeline.invocation import command_line
-from g2p.config import ACTIVATIONS, ANNS, Configuration
+from g2p.config import ACTIVATIONS, ANNS, DATA_POLICIES, POLICY_PARAMETER, Configuration
 from g2p.pipeline.planning import alone_seeds, seed_job_rule, seed_jobs
 from g2p.settings import TASKS, repeats, stage_key
 from g2p.body.check import validate as validate_config
@@ -71,11 +71,16 @@ CONFIGURATIONS = [c.name for c in _SETTINGS.study.configurations]
 # map has no affine export, so its backward test runs the net of its checkpoint, model.pt).
 MAP_FORMS = list(dict.fromkeys(c.activation for c in _SETTINGS.study.configurations))
 _LAYOUT = g2p_body.body_layout(_SETTINGS.body)
-# With more than one map form, the statistics compare the forms too (g2p.analysis.stats.map_comparisons).
+# The data policies of the study's configurations (keep_all: the paper's, every row).
+POLICIES = list(dict.fromkeys(c.data for c in _SETTINGS.study.configurations))
+# With more than one map form, the statistics compare the forms too (g2p.analysis.stats.map_comparisons);
+# with more than one data policy, each comparison runs within each policy and the policies are
+# compared (g2p.analysis.stats.policy_comparisons).
 BODY_FACTS = {
     "limbs": _LAYOUT.n_limbs,
     "touch": _LAYOUT.has_touch,
     **({"maps": MAP_FORMS} if len(MAP_FORMS) > 1 else {}),
+    **({"policies": POLICIES} if len(POLICIES) > 1 else {}),
 }
 # The best configuration (the paper's comparison d) in each map form of the study: the
 # configurations the limits page reports first.
@@ -138,7 +143,8 @@ RUN = os.path.join(ROOT, "runs", "{curriculum}", "{task}", "{configuration}", "s
 wildcard_constraints:
     curriculum="[A-Za-z0-9_]+",
     task="|".join(TASKS),
-    configuration="fb[01]-tac[01]-(" + "|".join(ANNS) + ")(-(" + "|".join(ACTIVATIONS[1:]) + "))?",
+    configuration="fb[01]-tac[01]-(" + "|".join(ANNS) + ")(-(" + "|".join(ACTIVATIONS[1:])
+    + "))?(-(" + "|".join(DATA_POLICIES[1:]) + "))?",
     seed=r"\d+",
     case="|".join(config["cases"]),
 
@@ -204,8 +210,11 @@ def sections(*names, curriculum=None, case=None):
     """The config subset a job depends on: its params, so a change reruns only its dependants.
 
     `cases` holds only the study's cases (STUDY_CASES), the body changes only of those the job
-    runs (`case`, or `curriculum`'s: job_cases)."""
+    runs (`case`, or `curriculum`'s: job_cases); `learn` has no `data` (the data policy: a
+    learning job's own, `learn_section`)."""
     out = {n: config[n] for n in names}
+    if "learn" in out:
+        out["learn"] = {k: v for k, v in out["learn"].items() if k != "data"}
     if "body" in out and MODEL_DIGEST is not None:
         out["body_model"] = MODEL_DIGEST
     if "cases" in out:
@@ -248,6 +257,18 @@ def ann_section(configuration):
     if Configuration.parse(configuration).linear:
         ann.pop("nonlinear", None)
     return ann
+
+
+def learn_section(configuration):
+    """A learning job's `learn`: without `data` for a configuration of the paper's policy
+    (`keep_all`), with its own policy and that policy's one number otherwise, so a changed
+    window or half-life reruns exactly the runs of that policy."""
+    learn = {k: v for k, v in config["learn"].items() if k != "data"}
+    policy = Configuration.parse(configuration).data
+    if policy == "keep_all":
+        return learn
+    key = POLICY_PARAMETER[policy]
+    return {**learn, "data": {"policy": policy, key: config["learn"]["data"][key]}}
 
 
 def is_nonlinear(configuration):

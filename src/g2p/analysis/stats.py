@@ -20,27 +20,48 @@ from g2p.config import Configuration
 CONFIG_COLS: tuple[str, ...] = ("curriculum", "task", "feedback", "tactile", "ann")
 
 
+#: Label columns a run's rows carry only off the paper's levels, each with the value a row
+#: without it has: the map's form and the data policy (``Configuration.as_dict``).
+LABEL_DEFAULTS: dict[str, str] = {"activation": "linear", "data": "keep_all"}
+
+
 def config_cols(df: pl.DataFrame, cols: Sequence[str]) -> list[str]:
-    """``cols`` (columns that name a configuration), with ``activation`` after ``ann`` when the
-    table has the map's form as a column."""
-    if "activation" not in df.columns:
-        return list(cols)
+    """``cols`` (columns that name a configuration), with ``activation`` and ``data`` after
+    ``ann`` when the table has the map's form or the data policy as a column."""
+    extras = [c for c in LABEL_DEFAULTS if c in df.columns]
     out = []
     for c in cols:
         out.append(c)
         if c == "ann":
-            out.append("activation")
+            out += extras
+    return out
+
+
+def with_label_columns(columns: Sequence[str], extras: Sequence[str]) -> list[str]:
+    """``columns`` with each of ``extras`` (``LABEL_DEFAULTS``' keys) after ``ann``, in
+    ``LABEL_DEFAULTS``' order."""
+    extras = [c for c in LABEL_DEFAULTS if c in extras]
+    out = []
+    for c in columns:
+        if c in extras:
+            continue
+        out.append(c)
+        if c == "ann":
+            out += extras
     return out
 
 
 def stack_runs(frames: Sequence[pl.DataFrame]) -> pl.DataFrame:
-    """Per-run tables stacked into one; when some runs are of nonlinear maps, the linear ones
-    get ``activation`` = ``linear`` (the map's form is then a column of the study)."""
-    if not any("activation" in f.columns for f in frames):
+    """Per-run tables stacked into one; when some runs are of nonlinear maps (or of a data
+    policy other than ``keep_all``), the others get ``activation`` = ``linear`` (``data`` =
+    ``keep_all``): the map's form (the policy) is then a column of the study."""
+    extras = [c for c in LABEL_DEFAULTS if any(c in f.columns for f in frames)]
+    if not extras:
         return pl.concat(frames) if frames else pl.DataFrame()
-    cols = next(f.columns for f in frames if "activation" in f.columns)
-    return pl.concat([f if "activation" in f.columns else f.with_columns(
-        activation=pl.lit("linear", pl.String())).select(cols) for f in frames])
+    cols = with_label_columns(frames[0].columns, extras)
+    return pl.concat([f.with_columns(**{c: pl.lit(LABEL_DEFAULTS[c], pl.String())
+                                        for c in extras if c not in f.columns}).select(cols)
+                      for f in frames])
 
 
 #: Canonical easy-to-hard case order, used wherever no curriculum order applies (backward).
@@ -226,6 +247,39 @@ def map_comparisons(comparisons: tuple[Comparison, ...], forms: Sequence[str]
                 form_comparison_name(form, label), Level(f"{form} map", {**f, "activation": form}),
                 Level("linear map", {**f, "activation": "linear"}),
                 f"(map) {form} vs linear map; {configuration_words(Level('', f))}"))
+    return tuple(out)
+
+
+def policy_comparisons(comparisons: tuple[Comparison, ...], policies: Sequence[str]
+                       ) -> tuple[Comparison, ...]:
+    """The comparisons of a study whose configurations come with more than one data policy
+    (``policies``: ``keep_all`` and others): each comparison within each policy (another
+    policy's named ``<name>_<policy>``, ``keep_all``'s keep their names), so no comparison
+    pools the policies; then each other policy against ``keep_all`` in every configuration
+    the comparisons draw on (``data_<policy>_<configuration>``). One policy: as given."""
+    policies = list(dict.fromkeys(policies))
+    if len(policies) < 2:
+        return comparisons
+    out: list[Comparison] = []
+    for policy in policies:
+        for comp in comparisons:
+            name = comp.name if policy == "keep_all" else f"{comp.name}_{policy}"
+            desc = comp.description + ("" if policy == "keep_all" else f"; {policy} data")
+            out.append(Comparison(
+                name, Level(comp.level_a.label, {**comp.level_a.filters, "data": policy}),
+                Level(comp.level_b.label, {**comp.level_b.filters, "data": policy}), desc))
+    confs = list(dict.fromkeys(
+        tuple(sorted(level.filters.items())) for comp in comparisons
+        for level in (comp.level_a, comp.level_b)))
+    for policy in (p for p in policies if p != "keep_all"):
+        for conf in confs:
+            f = dict(conf)
+            label = Configuration(f["feedback"], f["tactile"], f["ann"],
+                                  f.get("activation", "linear")).name
+            out.append(Comparison(
+                f"data_{policy}_{label}", Level(f"{policy} data", {**f, "data": policy}),
+                Level("keep_all data", {**f, "data": "keep_all"}),
+                f"(data) {policy} vs keep_all; {configuration_words(Level('', f))}"))
     return tuple(out)
 
 
