@@ -1,5 +1,5 @@
 # Tiny preset of the MJCF path for tests/test_pipeline.py: MyoSuite's finger through every
-# stage in about 70 s on 2 cores (docs/performance.md). Not a study: its numbers mean nothing.
+# stage in about 35 s on 2 cores (docs/performance.md). Not a study: its numbers mean nothing.
 # Run with
 #   snakemake --cores 2 --configfile config/config.yaml config/myofinger.yaml config/myofinger_tiny.yaml
 results_root: results/myofinger_tiny

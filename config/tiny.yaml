@@ -1,5 +1,5 @@
 # Tiny preset for tests/test_pipeline.py (kill and resume, corrupted inputs): every stage of
-# the pipeline in about 60 s on 2 cores (docs/performance.md). Not a study: its numbers mean
+# the pipeline in about 15 s on 2 cores (docs/performance.md). Not a study: its numbers mean
 # nothing. Run with
 #   snakemake --cores 2 --configfile config/config.yaml config/tiny.yaml
 results_root: results/tiny                      # its own folder, beside the default study

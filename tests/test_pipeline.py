@@ -2,7 +2,7 @@
 
 One quick-preset run (``config/quick.yaml``, about 90 s on 2 cores) is shared by the tests of
 its outputs, of the dry runs and of determinism; a tiny preset (``config/tiny.yaml``, about
-60 s on 2 cores, docs/performance.md) is run uninterrupted once a session (``tiny_ref``,
+15 s on 2 cores, docs/performance.md) is run uninterrupted once a session (``tiny_ref``,
 tests/conftest.py) and serves the kill-and-resume and corrupted-input tests (and
 tests/test_snippets.py).
 Each run happens in its own copy of ``Snakefile``, ``workflow/`` and ``config/`` (never
