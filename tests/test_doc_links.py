@@ -133,18 +133,17 @@ def _injury_rows() -> list[dict[str, str]]:
 
 
 def test_the_readmes_injury_sentence_says_what_docs_results_measured():
-    """README.md's injury claim holds the measured counts and ratios of docs/results.md (30
-    refinements, both maps) and names its reference, the healthy floor's error."""
+    """README.md's injury claim (inline values of ``g2p docs``) agrees with the injury tables
+    of docs/results.md (30 refinements, both maps) and names its reference, the healthy
+    floor's error."""
     rows = _injury_rows()
     assert len(rows) == 8, rows  # two maps x two tasks x weak, cut
     readme = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
     claim = readme.split("**After an injury**", 1)[1].split("Every table", 1)[0]
+    claim = re.sub(r"<!-- g2p:/?value ?\S* ?-->", "", claim)
     ratios = [float(r["ratio"].split()[0]) for r in rows]
     assert f"{min(ratios):.1f}-{max(ratios):.1f} times" in claim, claim
-    for task in ("cyclical", "p2p"):
-        for case in ("weak", "cut"):
-            got = {r["recovered"] for r in rows if (r["task"], r["case"]) == (task, case)}
-            assert len(got) == 1, (task, case, got)  # the same in both map forms
-            n = got.pop().split("/")[0]
-            assert n == "0" or f"{n} of 14" in claim, (task, case, n, claim)
+    k = sum(int(r["recovered"].split("/")[0]) for r in rows)
+    n = sum(int(r["recovered"].split("/")[1]) for r in rows)
+    assert f"{k} of {n} seed-stages" in claim, claim
     assert "within 10 %" in claim and "healthy floor" in claim and "30 refinements" in claim

@@ -891,6 +891,19 @@ def test_injury_tiny_end_to_end(injury_run):
     for conf in ("fb1-tac0-multi", "fb1-tac0-multi-tanh"):
         assert summary.count(f"| {conf} |") == 2 * 2 + 2 * 2 + 2 * 2, conf
     assert (inj / "forward_cyclical.png").stat().st_size > 0
+    # the docs' injury values (g2p docs) read this tree: every injured seed-stage of both
+    # forms counted once, the ratio range that of the injured rows of equivalence.parquet
+    from g2p.tools.docs.extensions import injury_ratio_range, injury_recovered
+    from g2p.tools.docs.trees import Tree, TreeSpec
+
+    spec = TreeSpec(grid["root"], ("config/config.yaml", "config/injury.yaml",
+                                   "config/injury_tiny.yaml"))
+    tree = Tree(spec, root, (work,))
+    confs = ("fb1-tac0-multi", "fb1-tac0-multi-tanh")
+    hurt = rec.filter(pl.col("curriculum") == "injury")
+    assert injury_recovered(confs)([tree]) == f"{int(hurt['recovered'].sum())} of {hurt.height}"
+    ratios = eq.filter(pl.col("curriculum") == "injury")["ratio"]
+    assert injury_ratio_range(confs)([tree]) == f"{ratios.min():.1f}-{ratios.max():.1f}"
     # the map's form in the ANOVA, and the learnable ceiling on seed 0 only
     anova = pl.read_parquet(root / "tables" / "anova.parquet")
     assert "map_tanh_fb1-tac0-multi" in set(anova["comparison"])

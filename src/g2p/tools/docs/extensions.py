@@ -203,6 +203,40 @@ def injury_table(configuration: str) -> Render:
     return render
 
 
+def _injured(tree: Tree, configurations: Sequence[str]) -> tuple[pl.DataFrame, pl.DataFrame]:
+    """The injured stages' survival medians and equivalence rows of ``configurations``."""
+    from g2p import settings
+    from g2p.analysis import injury
+
+    s = settings.from_config(tree.cfg())
+    d = settings.injury_plan(s.injury, s.curricula, s.cases)
+
+    def own(df: pl.DataFrame) -> pl.DataFrame:
+        return named(df).filter(pl.col("configuration").is_in(list(configurations))
+                                & (pl.col("curriculum") == d.curriculum))
+
+    return (own(injury.survival_medians(tree.read("injury/survival.parquet"))),
+            own(tree.read("injury/equivalence.parquet")))
+
+
+def injury_recovered(configurations: Sequence[str]) -> Render:
+    """Seed-stages back within the tolerance of the healthy reference, of all injured stages
+    of ``configurations`` (both tasks, every injured case): ``k of n``."""
+    def render(trees: Sequence[Tree]) -> str:
+        med, _ = _injured(trees[0], configurations)
+        return count_of(int(med["n_recovered"].sum()), int(med["n"].sum()))
+    return render
+
+
+def injury_ratio_range(configurations: Sequence[str]) -> Render:
+    """The range of the injured stages' last attempt over the healthy reference (paired
+    ratio of means), one decimal: ``lo-hi``."""
+    def render(trees: Sequence[Tree]) -> str:
+        _, eq = _injured(trees[0], configurations)
+        return f"{eq['ratio'].min():.1f}-{eq['ratio'].max():.1f}"
+    return render
+
+
 # --- the design passes' JSON lines (g2p design maps) ---
 
 #: Pass 4's eligibility (docs/design.md): a design run's mean training time, seconds.
