@@ -89,6 +89,23 @@ def check_batch_block(batch_size: int, batch_block: int) -> None:
                           f"batch_size {batch_size}; allowed: a divisor of it")
 
 
+def stage_case(entry: str | dict) -> str:
+    """The case of one curriculum entry: a case's name, or ``{case: weak, babble: false}``."""
+    return entry if isinstance(entry, str) else entry["case"]
+
+
+def stage_babbles(entry: str | dict) -> bool:
+    """Whether one curriculum entry babbles on its case before attempting: a plain name does
+    (the paper's); ``{case: ..., babble: false}`` is an unannounced body change, attempted with
+    the map carried over."""
+    return isinstance(entry, str) or bool(entry.get("babble", True))
+
+
+def curriculum_cases(order: list) -> list[str]:
+    """The cases of a curriculum's entries (``curricula.<name>``), stage by stage."""
+    return [stage_case(e) for e in order]
+
+
 @dataclass(frozen=True)
 class Configuration:
     """One level of each factor: position-error feedback, tactile input, ANN structure, the
@@ -253,10 +270,14 @@ def validate(cfg: dict) -> dict:
                           "number")
     cases = cfg["cases"]
     for cname, order in cfg["curricula"].items():
-        for c in order:
+        for c in curriculum_cases(order):
             if c not in cases:
                 raise ConfigError(f"config key 'curricula.{cname}' names case {c!r}, which is not "
                                   f"defined under 'cases'; allowed: {sorted(cases)}")
+        if not stage_babbles(order[0]):  # an unannounced stage refines the map it carries over
+            raise ConfigError(f"config key 'curricula.{cname}.0.babble': the first stage has no "
+                              "map to carry over; allowed: true (babble first) or a plain case "
+                              "name")
     for cname in cfg["study"]["curricula"]:
         if cname not in cfg["curricula"]:
             raise ConfigError(f"config key 'study.curricula' names curriculum {cname!r}; "

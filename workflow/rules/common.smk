@@ -16,6 +16,7 @@ from g2p.pipeline import reporting, runlock, scheduling
 from g2p.pipeline.codehash import script_hash
 from g2p.pipeline.invocation import command_line
 from g2p.config import ACTIVATIONS, ANNS, DATA_POLICIES, POLICY_PARAMETER, Configuration
+from g2p.config import curriculum_cases, stage_babbles
 from g2p.pipeline.planning import alone_seeds, seed_job_rule, seed_jobs
 from g2p.settings import TASKS, repeats, stage_key
 from g2p.body.check import validate as validate_config
@@ -57,7 +58,7 @@ SEEDS = config["seeds"]
 SEEDS_PER_JOB = config["jobs"]["seeds_per_job"]
 CURRICULA = config["study"]["curricula"]
 TASKS = config["study"]["tasks"]
-CASES = sorted({c for cur in CURRICULA for c in config["curricula"][cur]})
+CASES = sorted({c for cur in CURRICULA for c in curriculum_cases(config["curricula"][cur])})
 # The cases the study runs, in the config's order (and the scaling case): what a job sees of
 # `cases:`, so that a case outside the study (the default config's injured bodies, run by
 # config/injury.yaml) changes none of the study's jobs.
@@ -197,7 +198,8 @@ def job_cases(case=None, curriculum=None):
     if case is not None:
         runs = {case}
     elif curriculum is not None:
-        runs = {*config["curricula"][curriculum], config["learn"]["scaling_case"]}
+        runs = {*curriculum_cases(config["curricula"][curriculum]),
+                config["learn"]["scaling_case"]}
     else:
         runs = None
     return {
@@ -299,11 +301,14 @@ def chunk_paths(pattern, chunk):
 
 
 def stage_babblings(curriculum, seed):
-    """The babbling of every stage of a curriculum, in order (a repeated case: its own)."""
-    order = config["curricula"][curriculum]
+    """The babbling of every stage of a curriculum that babbles, in order (a repeated case: its
+    own); an unannounced stage (`{case: weak, babble: false}`) has none."""
+    entries = config["curricula"][curriculum]
+    order = curriculum_cases(entries)
     return [
         results(f"babble/{stage_key(c, k)}/seed{seed}.parquet")
-        for c, k in zip(order, repeats(order))
+        for c, k, e in zip(order, repeats(order), entries)
+        if stage_babbles(e)
     ]
 
 
@@ -347,7 +352,7 @@ def videos_targets():
     out = []
     for task in TASKS:
         fmt = dict(curriculum=v["curriculum"], task=task, seed=v["seed"])
-        for case in config["curricula"][v["curriculum"]]:
+        for case in curriculum_cases(config["curricula"][v["curriculum"]]):
             for conf in (v["best"], v["worst"]):
                 base = VIDEOS.format(configuration=conf, **fmt)
                 out += [(f"{base}/{case}.html", f"{base}/{case}.png"),

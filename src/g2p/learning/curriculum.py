@@ -3,8 +3,10 @@
 One curriculum, one configuration (feedback, tactile, ANN) and one seed. For each case in the
 curriculum's order: test the current model (refinement 0, every case but the first), add that
 case's babbling to all data so far and retrain (warm start), then attempt the task and refine
-``refinements`` times, each attempt's data added and the map retrained. Afterwards the frozen
-final model attempts every case's task once more (backward generalization).
+``refinements`` times, each attempt's data added and the map retrained. An unannounced stage
+(``settings.stage_babbles``) skips the test and the babbling: its attempt 1 is the map it
+carried over, on the changed body. Afterwards the frozen final model attempts every case's
+task once more (backward generalization).
 
 Every random draw comes from ``config.rng(seed, purpose...)``: the babbling of a case depends
 only on (seed, case), so every configuration, task and curriculum sees the same babbling; the
@@ -41,6 +43,7 @@ from g2p.settings import (
     Settings,
     repeat_stream,
     repeats,
+    stage_babbles,
     stage_key,
     stage_refinements,
 )
@@ -176,10 +179,13 @@ def net_seed(seed: int, curriculum: str, task: str, conf: Configuration) -> int:
 
 
 def learn_case(settings: Settings, body: Body, model: InverseMap, data: Dataset,
-               conf: Configuration, task: str, stage: int, seed: int, babbling: Trial,
+               conf: Configuration, task: str, stage: int, seed: int, babbling: Trial | None,
                timing: Timing, repeat: int = 0, refinements: int | None = None) -> list[Attempt]:
     """One case of the curriculum: refinement 0 (if stage > 0), babble + train, refinements.
 
+    ``babbling`` None: an unannounced stage, which neither tests the map first nor babbles;
+    its attempt 1 is the map the stage before left, on this body, then the refinements as
+    after a babbling (the same numbering: attempt r follows r - 1 refinements on this body).
     ``repeat``: how often this case came before in the curriculum (its own streams).
     ``refinements``: this stage's budget (None: ``learn.refinements``). Each training draws
     its stream by (seed, 'train', case, refinement), so a longer budget only appends attempts.
@@ -212,11 +218,12 @@ def learn_case(settings: Settings, body: Body, model: InverseMap, data: Dataset,
                    weights=data.weights)
         timing.train_s += time.perf_counter() - t0
 
-    if stage > 0:
-        run(0)
-    data.add(babbling)
-    del babbling  # its rows are in ``data``: a stage holds no more than its own attempts
-    train(ann.epochs_babble, 0)
+    if babbling is not None:
+        if stage > 0:
+            run(0)
+        data.add(babbling)
+        del babbling  # its rows are in ``data``: a stage holds no more than its own attempts
+        train(ann.epochs_babble, 0)
     for r in range(1, n_refine + 2):
         a = run(r)
         if r <= n_refine:
@@ -262,7 +269,8 @@ StageCallback = Callable[[int, str, list[Attempt], InverseMap,
                           tuple[np.ndarray, np.ndarray]], None]
 
 
-#: A stage's babbling, or a function that reads it when its stage starts.
+#: A stage's babbling, or a function that reads it when its stage starts (an unannounced stage
+#: has none).
 Babbling = Trial | Callable[[], Trial]
 
 
@@ -273,7 +281,8 @@ def run_curriculum(settings: Settings, curriculum: str, task: str, conf: Configu
                    refinements: Sequence[int] | None = None) -> CurriculumResult:
     """One run: every case of the curriculum in order, then (optionally) the backward test.
 
-    The pipeline passes the babblings (keyed by ``settings.stage_key``; as readers, so a run
+    The pipeline passes the babblings of the stages that babble (keyed by
+    ``settings.stage_key``; none of an unannounced stage; as readers, so a run
     holds one stage's babbling at a time, not the curriculum's) and the input scale it read
     from its inputs, writes each stage from ``on_stage`` and leaves the backward test to its
     own job; library use, the tests and the benchmark let it babble and test in process. The
@@ -285,6 +294,9 @@ def run_curriculum(settings: Settings, curriculum: str, task: str, conf: Configu
     timing = Timing()
     bodies = [load_case(settings, c.name) for c in settings.curriculum(curriculum)]
     reps = repeats([b.case for b in bodies])
+    babbles = stage_babbles(settings, curriculum)
+    if not babbles[0]:
+        raise ValueError(f"curriculum {curriculum!r}: its first stage must babble")
     budget = tuple(stage_refinements(settings, curriculum) if refinements is None
                    else refinements)
     if len(budget) != len(bodies):
@@ -295,8 +307,8 @@ def run_curriculum(settings: Settings, curriculum: str, task: str, conf: Configu
         timing.add_steps(settings.learn.scaling_case, [scaling])
         scale = input_scale(scaling, settings.learn.touch_scale)
     babblings = dict(babblings or {})
-    for b, k in zip(bodies, reps, strict=True):
-        if stage_key(b.case, k) not in babblings:
+    for b, k, new in zip(bodies, reps, babbles, strict=True):
+        if new and stage_key(b.case, k) not in babblings:
             babblings[stage_key(b.case, k)] = babble(settings, b, seed, *repeat_stream(k))
             timing.add_steps(b.case, [babblings[stage_key(b.case, k)]])
     timing.sim_s += time.perf_counter() - t0
@@ -305,8 +317,9 @@ def run_curriculum(settings: Settings, curriculum: str, task: str, conf: Configu
     data = Dataset(layout, settings.learn.data.of(conf.data))
     forward: list[Attempt] = []
     ref = None  # the reference on the data so far, fitted once per stage when asked for
-    for stage, (body, k, n_refine) in enumerate(zip(bodies, reps, budget, strict=True)):
-        babbling = babblings.pop(stage_key(body.case, k))
+    for stage, (body, k, n_refine, new) in enumerate(zip(bodies, reps, budget, babbles,
+                                                         strict=True)):
+        babbling = babblings.pop(stage_key(body.case, k)) if new else None
         attempts = learn_case(settings, body, model, data, conf, task, stage, seed,
                               babbling() if callable(babbling) else babbling, timing, repeat=k,
                               refinements=n_refine)

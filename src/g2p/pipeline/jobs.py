@@ -166,11 +166,12 @@ def learn_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed
               out_model: str | Path, out_affine: str | Path, out_stages: str | Path,
               code: str | None = None, out_ceiling: str | Path | None = None) -> None:
     """One run: ``learn.run_curriculum`` on the babblings read from the inputs (one per
-    stage, in order); each stage's checkpoint, exported map (with the least-squares reference
-    on the data so far: the stage's own backward test needs no torch), trials and forward
-    errors written as the stage ends. Each stage's refinements: ``cfg["stage_refinements"]``
-    where the workflow gave it (the injury study's budget, ``settings.stage_refinements``),
-    else ``learn.refinements`` in every stage. ``out_ceiling``: where the run's
+    stage that babbles, in order: an unannounced stage has none); each stage's checkpoint,
+    exported map (with the least-squares reference on the data so far: the stage's own
+    backward test needs no torch), trials and forward errors written as the stage ends. Each
+    stage's refinements: ``cfg["stage_refinements"]`` where the workflow gave it (the injury
+    study's budget, ``settings.stage_refinements``), else ``learn.refinements`` in every
+    stage. ``out_ceiling``: where the run's
     learnable-ceiling net goes (``g2p.learning.ceiling``; ``cfg["ceiling"]`` where the workflow gave
     it: the runs of ``ceiling.seeds``)."""
     with loading():
@@ -188,15 +189,16 @@ def learn_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed
     s = settings.from_config(cfg)
     conf = Configuration.parse(configuration)
     cases = [c.name for c in s.curriculum(curriculum)]
-    if len(babblings) != len(cases):
-        raise ValueError(f"expected {len(cases)} babbling files for {curriculum}, got "
+    babbles = settings.stage_babbles(s, curriculum)
+    if len(babblings) != sum(babbles):
+        raise ValueError(f"expected {sum(babbles)} babbling files for {curriculum}, got "
                          f"{len(babblings)}")
     labels = _labels(curriculum, task, conf, seed)
     meta = job_meta(cfg, seed, code, curriculum=curriculum, task=task, configuration=configuration)
     layout = body_layout(s.body)
     scale = learn.input_scale(read_trial(scaling, layout), s.learn.touch_scale)
-    keys = [settings.stage_key(c, k) for c, k in zip(cases, settings.repeats(cases),
-                                                      strict=True)]
+    keys = [settings.stage_key(c, k) for c, k, new in zip(cases, settings.repeats(cases),
+                                                           babbles, strict=True) if new]
     for p in babblings:  # every input readable before the run starts; each read at its stage
         io.read_meta(p)
     trials = {k: functools.partial(read_trial, p, layout)

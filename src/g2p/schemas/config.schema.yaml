@@ -17,6 +17,19 @@ $defs:
     pattern: "^fb[01]-tac[01]-(single|multi|hybrid)(-(tanh|logistic))?$"
   # Case names are defined by the config's own `cases:` (g2p.config checks every reference).
   case_name: {type: string, pattern: "^[A-Za-z0-9_]+$"}
+  curriculum_stage:
+    description: a stage of a curriculum, a case's name (it babbles on the case, then
+      attempts), or {case, babble}; babble false is an unannounced body change, attempted and
+      refined with the map carried over, no babbling (not the first stage)
+    if: {type: object}
+    then:
+      type: object
+      additionalProperties: false
+      required: [case, babble]
+      properties:
+        case: {$ref: "#/$defs/case_name"}
+        babble: {type: boolean}
+    else: {$ref: "#/$defs/case_name"}
   visual_part:
     type: object
     additionalProperties: false
@@ -505,7 +518,7 @@ properties:
     additionalProperties:
       type: array
       minItems: 1
-      items: {$ref: "#/$defs/case_name"}
+      items: {$ref: "#/$defs/curriculum_stage"}
   study:
     type: object
     additionalProperties: false

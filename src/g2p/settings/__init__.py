@@ -121,6 +121,7 @@ __all__ = [
     "load",
     "repeat_stream",
     "repeats",
+    "stage_babbles",
     "stage_key",
     "stage_refinements",
     "validate",
@@ -159,13 +160,16 @@ class Settings:
     feedback: Feedback
     learn: Learn
     seeds: tuple[int, ...]
-    curricula: Mapping[str, tuple[str, ...]]
+    curricula: Mapping[str, tuple[str, ...]]  # each curriculum's cases, stage by stage
     study: Study
     audit: Audit
     paper: Paper
     injury: InjuryStudy  # optional in the config: absent, it is a missing section
     ceiling: Ceiling  # optional too
     render: Render
+    # whether each stage of a curriculum babbles first (read off ``curricula``: False for an
+    # unannounced stage, ``{case: weak, babble: false}``); ``stage_babbles`` reads it
+    babbling: Mapping[str, tuple[bool, ...]]
 
     def case(self, name: str) -> Case:
         if name not in self.cases:
@@ -224,6 +228,14 @@ def stage_refinements(s: Settings, curriculum: str) -> tuple[int, ...]:
         return (default,) * n
     plan = injury_plan(s.injury, s.curricula, s.cases)
     return tuple(plan.refinements_at(curriculum, k, default) for k in range(n))
+
+
+def stage_babbles(s: Settings, curriculum: str) -> tuple[bool, ...]:
+    """Whether each stage of ``curriculum`` babbles on its case before attempting: True but
+    for an unannounced stage (``{case: weak, babble: false}``), which attempts and refines with
+    the map the stage before left (docs/methods.md, Unannounced stages)."""
+    s.curriculum(curriculum)  # a known name
+    return s.babbling[curriculum]
 
 
 def stage_key(case: str, repeat: int) -> str:
@@ -300,8 +312,18 @@ def _body_change(value: Mapping[str, Any], key: str) -> BodyChange:
     return BodyChange(keys=tuple(_body_keys(BodySettings, whole, "", key)), **groups)
 
 
+#: Settings fields read off another config section (the field's name: that section's).
+_DERIVED = {"babbling": "curricula"}
+
+
 def _section(name: str, cfg: Mapping[str, Any]) -> Any:
-    value = cfg[name]
+    value = cfg[_DERIVED.get(name, name)]
+    if name == "curricula":
+        return types.MappingProxyType({c: tuple(config.curriculum_cases(order))
+                                       for c, order in value.items()})
+    if name == "babbling":
+        return types.MappingProxyType({c: tuple(config.stage_babbles(e) for e in order)
+                                       for c, order in value.items()})
     if name == "cases":
         return types.MappingProxyType({c: _build(Case, {**spec, "name": c}, f"cases.{c}")
                                        for c, spec in value.items()})
@@ -317,7 +339,8 @@ def _section(name: str, cfg: Mapping[str, Any]) -> Any:
 
 def from_config(cfg: Mapping[str, Any]) -> Settings:
     """Typed settings of a validated config, or of the subset of sections a job was given."""
-    kwargs = {f.name: (_section(f.name, cfg) if f.name in cfg else _Missing(f.name))
+    kwargs = {f.name: (_section(f.name, cfg) if _DERIVED.get(f.name, f.name) in cfg
+                       else _Missing(_DERIVED.get(f.name, f.name)))
               for f in dataclasses.fields(Settings)}
     return Settings(**kwargs)
 

@@ -70,7 +70,10 @@ def study_steps(s: Settings) -> dict[str, int]:
     seeds = len(s.seeds)
     babble = n_steps(s.babble.duration_s, dt)
     steps: Counter[str] = Counter()
-    for case in sorted({c.name for cur in s.study.curricula for c in s.curriculum(cur)}):
+    babbled = {c.name for cur in s.study.curricula  # an unannounced stage babbles nowhere
+               for c, new in zip(s.curriculum(cur), settings.stage_babbles(s, cur), strict=True)
+               if new}
+    for case in sorted(babbled):
         steps[case] += seeds * babble  # shared by every run of the seed
     steps[s.learn.scaling_case] += len(s.study.curricula) * seeds * babble
     runs = len(s.study.configurations) * seeds  # per curriculum and task
@@ -79,10 +82,12 @@ def study_steps(s: Settings) -> dict[str, int]:
                if isinstance(s.ceiling, settings.Ceiling) else 0)
     for cur in s.study.curricula:
         budget = settings.stage_refinements(s, cur)
+        babbles = settings.stage_babbles(s, cur)
         for task in s.study.tasks:
             trial = n_steps(s.task[task].duration_s, dt)
             for stage, case in enumerate(s.curriculum(cur)):
-                attempts = (stage > 0) + budget[stage] + 1  # refinement 0 from stage 1
+                # refinement 0 from stage 1, but not in an unannounced stage (no babbling)
+                attempts = (stage > 0 and babbles[stage]) + budget[stage] + 1
                 steps[case.name] += runs * trial * attempts
             for case in s.backward_cases(cur):  # G2P's and the least-squares map's, the ceiling's
                 steps[case.name] += (2 * runs + ceiling) * trial

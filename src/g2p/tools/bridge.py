@@ -35,6 +35,8 @@ from pathlib import Path
 
 import polars as pl
 
+from g2p.config import curriculum_cases
+
 #: Keys that place results or choose the grid, not the runs: never a row of the bridge.
 NOT_SCIENCE = ("results_root", "study", "seeds", "jobs", "render", "paper", "injury", "audit")
 BASE = ("config/config.yaml",)
@@ -108,7 +110,10 @@ def _stored_babblings(s, curriculum: str, seed: int) -> tuple[dict, object]:
         scaling = stored(scaling_babble(s, curriculum, seed), s.learn.scaling_case, tmp)
         cases = [c.name for c in s.curriculum(curriculum)]
         babblings = {}
-        for case, k in zip(cases, settings.repeats(cases), strict=True):
+        for case, k, new in zip(cases, settings.repeats(cases),
+                                settings.stage_babbles(s, curriculum), strict=True):
+            if not new:  # an unannounced stage babbles nowhere
+                continue
             trial = babble(s, load_case(s, case), seed, *settings.repeat_stream(k))
             babblings[settings.stage_key(case, k)] = stored(trial, case, tmp)
     return babblings, learn.input_scale(scaling, s.learn.touch_scale)
@@ -276,7 +281,7 @@ def main(argv: list[str] | None = None) -> int:
 
     curriculum = io.read_meta(a.out).get("curriculum")
     sys.stdout.write(table(pl.read_parquet(a.out), base, preset,
-                           preset["curricula"].get(curriculum, ())))
+                           curriculum_cases(preset["curricula"].get(curriculum, ()))))
     return 0
 
 

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING
 import polars as pl
 
 from g2p import io
+from g2p.config import curriculum_cases
 from g2p.tools.docs.paper import named
 from g2p.tools.docs.trees import BEST, DEG, TASKS, DocsError, Render, Tree, count_of, fmt, md_table
 
@@ -156,7 +157,7 @@ def bridge_table(trees: Sequence[Tree]) -> str:
     base, preset = tree.cfg(bridge.BASE), tree.cfg(bridge.PRESET)
     curriculum = io.read_meta(tree.path / "bridge.parquet").get("curriculum")
     return bridge.table(tree.read("bridge.parquet"), base, preset,
-                        preset["curricula"].get(curriculum, ())).rstrip("\n")
+                        curriculum_cases(preset["curricula"].get(curriculum, ()))).rstrip("\n")
 
 
 # --- the injury study (g2p.analysis.injury) ---
