@@ -140,3 +140,20 @@ def test_a_dry_run_plans_no_babbling_of_the_unannounced_case(tmp_path):
                     if line.strip().startswith("input:") and "/scaling/" in line]
     assert learn_inputs and all("babble/floor" not in line for line in learn_inputs)
     assert all("babble/air/seed" in line for line in learn_inputs)
+
+
+def test_the_benchmark_counts_neither_babbling_nor_refinement_0_of_an_unannounced_stage(cfg):
+    from g2p.body.cases import load_case
+    from g2p.learning.babble import n_steps
+    from g2p.tools.bench import study_steps
+
+    plain = settings_mod.from_config(_short(cfg, ["air", "floor"]))
+    quiet = settings_mod.from_config(_short(cfg, ["air", UNANNOUNCED]))
+    dt = load_case(plain, "floor").dt
+    runs = len(plain.study.configurations) * len(plain.seeds)
+    saved = len(plain.seeds) * n_steps(plain.babble.duration_s, dt) + runs * sum(
+        n_steps(plain.task[t].duration_s, dt) for t in plain.study.tasks)
+    a, b = study_steps(plain), study_steps(quiet)
+    assert a["floor"] - b["floor"] == saved
+    assert {k: v for k, v in a.items() if k != "floor"} == {
+        k: v for k, v in b.items() if k != "floor"}
