@@ -177,6 +177,8 @@ jobs:
                                     # paid once per chunk; 1 on a cluster for the most parallel
                                     # jobs (config/README.md)
 
+# Each stage babbles on its case, then attempts; an entry {case: weak, babble: false} is an
+# unannounced body change: attempts and refinements only, with the map carried over.
 curricula:
   E2H: [air, floor, light, heavy]
   H2E: [heavy, light, floor, air]

@@ -157,3 +157,23 @@ def test_the_benchmark_counts_neither_babbling_nor_refinement_0_of_an_unannounce
     assert a["floor"] - b["floor"] == saved
     assert {k: v for k, v in a.items() if k != "floor"} == {
         k: v for k, v in b.items() if k != "floor"}
+
+
+def test_the_tiny_preset_with_an_unannounced_floor_learns_without_its_babbling(tmp_path):
+    import polars as pl
+    from test_pipeline import CORES, TINY, TINY_TIMEOUT, copy_workflow, smk
+
+    work = copy_workflow(tmp_path)
+    (work / "config" / "unannounced.yaml").write_text(yaml.safe_dump(
+        {"curricula": {"tiny": ["air", UNANNOUNCED]}}))
+    smk(work, "results/tiny/tables/forward.parquet", *CORES, *TINY, "config/unannounced.yaml",
+        timeout=TINY_TIMEOUT)
+    root = work / "results" / "tiny"
+    assert not (root / "babble" / "floor").exists()
+    forward = pl.read_parquet(root / "tables" / "forward.parquet")
+    per_stage = forward.group_by("feedback", "tactile", "ann", "task", "seed", "stage",
+                                 "case").agg(pl.col("refinement").sort())
+    assert len(per_stage) == 2 * 2 * 2  # 2 configurations x 2 seeds x 2 stages
+    assert set(map(tuple, per_stage["refinement"].to_list())) == {(1, 2)}
+    assert sorted(set(zip(per_stage["stage"], per_stage["case"], strict=True))) == [
+        (0, "air"), (1, "floor")]
