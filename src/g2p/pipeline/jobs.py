@@ -171,9 +171,9 @@ def learn_job(cfg: Mapping, curriculum: str, task: str, configuration: str, seed
     backward test needs no torch), trials and forward errors written as the stage ends. Each
     stage's refinements: ``cfg["stage_refinements"]`` where the workflow gave it (the injury
     study's budget, ``settings.stage_refinements``), else ``learn.refinements`` in every
-    stage. ``out_ceiling``: where the run's
-    learnable-ceiling net goes (``g2p.learning.ceiling``; ``cfg["ceiling"]`` where the workflow gave
-    it: the runs of ``ceiling.seeds``)."""
+    stage. ``out_ceiling``: where the run's learnable-ceiling net goes
+    (``g2p.learning.ceiling``; ``cfg["ceiling"]`` where the workflow gave it: the runs of
+    ``ceiling.seeds``)."""
     with loading():
         import torch
 
