@@ -168,20 +168,17 @@ def injury_table(configuration: str) -> Render:
     last floor attempt) and the stage's last attempt (deg), their paired ratio [90 % CI] and
     the TOST verdict (``injury/*.parquet``, the words of ``injury/summary.md``)."""
     def render(trees: Sequence[Tree]) -> str:
-        from g2p import settings
         from g2p.analysis import injury
 
         tree = trees[0]
-        s = settings.from_config(tree.cfg())
-        d = settings.injury_plan(s.injury, s.curricula, s.cases)
+        d = _plan(tree)
 
         def own(df: pl.DataFrame) -> pl.DataFrame:
             return named(df).filter(pl.col("configuration") == configuration)
 
         keys = ["curriculum", "task", "stage", "case"]
         med = {tuple(r[k] for k in keys): r for r in
-               own(injury.survival_medians(tree.read("injury/survival.parquet"))).iter_rows(
-                   named=True)}
+               own(_survival_medians(tree)).iter_rows(named=True)}
         eq = own(tree.read("injury/equivalence.parquet"))
         rows = []
         for cur in (d.curriculum, d.control):
@@ -204,20 +201,34 @@ def injury_table(configuration: str) -> Render:
     return render
 
 
-def _injured(tree: Tree, configurations: Sequence[str]) -> tuple[pl.DataFrame, pl.DataFrame]:
-    """The injured stages' survival medians and equivalence rows of ``configurations``."""
+def _plan(tree: Tree):  # -> g2p.settings.InjuryPlan
+    """The injury plan of the tree's config (once per tree)."""
     from g2p import settings
+
+    def make():
+        s = settings.from_config(tree.cfg())
+        return settings.injury_plan(s.injury, s.curricula, s.cases)
+
+    return tree.memo(("injury_plan",), make)
+
+
+def _survival_medians(tree: Tree) -> pl.DataFrame:
+    """``injury/survival.parquet``'s medians (once per tree: every injury block reads them)."""
     from g2p.analysis import injury
 
-    s = settings.from_config(tree.cfg())
-    d = settings.injury_plan(s.injury, s.curricula, s.cases)
+    return tree.memo(("survival_medians",), lambda: injury.survival_medians(
+        tree.read("injury/survival.parquet")))
+
+
+def _injured(tree: Tree, configurations: Sequence[str]) -> tuple[pl.DataFrame, pl.DataFrame]:
+    """The injured stages' survival medians and equivalence rows of ``configurations``."""
+    d = _plan(tree)
 
     def own(df: pl.DataFrame) -> pl.DataFrame:
         return named(df).filter(pl.col("configuration").is_in(list(configurations))
                                 & (pl.col("curriculum") == d.curriculum))
 
-    return (own(injury.survival_medians(tree.read("injury/survival.parquet"))),
-            own(tree.read("injury/equivalence.parquet")))
+    return own(_survival_medians(tree)), own(tree.read("injury/equivalence.parquet"))
 
 
 def injury_recovered(configurations: Sequence[str]) -> Render:
